@@ -1,0 +1,153 @@
+cmake_minimum_required(VERSION 3.20)
+project(swarmpc VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(SWARMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(SWARMPC_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(SWARMPC_BUILD_EXAMPLES "Build the examples" ON)
+option(SWARMPC_WERROR "Treat warnings as errors" OFF)
+option(SWARMPC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+# Debian's IPOPT 3.11 ships only a pkg-config file (headers under coin/).
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+
+add_library(swarmpc_warnings INTERFACE)
+target_compile_options(swarmpc_warnings INTERFACE -Wall -Wextra -Wpedantic
+                       $<$<BOOL:${SWARMPC_WERROR}>:-Werror>)
+if(SWARMPC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# --- library ------------------------------------------------------------------------------------
+# Sources follow the data flow: one folder per area, tests (*_test.cc) beside the code.
+set(SWARMPC_AREAS common geometry dynamics qp control sim scenario io)
+set(SWARMPC_SOURCES)
+foreach(area IN LISTS SWARMPC_AREAS)
+  file(GLOB area_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${area}/*.cc)
+  list(FILTER area_sources EXCLUDE REGEX "_(test|benchmark)\\.cc$")
+  list(APPEND SWARMPC_SOURCES ${area_sources})
+endforeach()
+
+add_library(swarmpc ${SWARMPC_SOURCES})
+add_library(swarmpc::swarmpc ALIAS swarmpc)
+target_include_directories(swarmpc PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(swarmpc
+  PUBLIC Eigen3::Eigen Threads::Threads
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT
+          $<BUILD_INTERFACE:swarmpc_warnings>)
+target_compile_definitions(swarmpc PRIVATE SWARMPC_VERSION="${PROJECT_VERSION}")
+set_target_properties(swarmpc PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Built-in scenarios: scenarios/*.yaml compiled into the library (the installed tool needs no
+# data files).
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(EmbedScenarios)
+swarmpc_embed_scenarios(swarmpc ${PROJECT_SOURCE_DIR}/scenarios)
+
+# --- command-line tool -----------------------------------------------------------------------------
+file(GLOB SWARMPC_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*.cc)
+list(FILTER SWARMPC_APP_SOURCES EXCLUDE REGEX "_test\\.cc$")
+add_executable(swarmpc_cli ${SWARMPC_APP_SOURCES})
+set_target_properties(swarmpc_cli PROPERTIES OUTPUT_NAME swarmpc
+                      RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+target_link_libraries(swarmpc_cli PRIVATE swarmpc CLI11::CLI11 nlohmann_json::nlohmann_json
+                      swarmpc_warnings)
+target_compile_definitions(swarmpc_cli PRIVATE SWARMPC_VERSION="${PROJECT_VERSION}")
+
+# --- tests -------------------------------------------------------------------------------------------
+if(SWARMPC_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  foreach(area IN LISTS SWARMPC_AREAS)
+    file(GLOB area_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${area}/*_test.cc)
+    if(area_tests)
+      add_executable(${area}_test ${area_tests})
+      target_link_libraries(${area}_test PRIVATE swarmpc GTest::gtest_main yaml-cpp
+                            nlohmann_json::nlohmann_json PkgConfig::IPOPT swarmpc_warnings)
+      target_compile_definitions(${area}_test PRIVATE
+        SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+        SWARMPC_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+      gtest_discover_tests(${area}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    endif()
+  endforeach()
+  # End-to-end tests of the command-line tool (exit codes, outputs).
+  file(GLOB cli_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*_test.cc)
+  if(cli_tests)
+    add_executable(cli_test ${cli_tests})
+    target_link_libraries(cli_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json
+                          swarmpc_warnings)
+    target_compile_definitions(cli_test PRIVATE
+      SWARMPC_BINARY="$<TARGET_FILE:swarmpc_cli>"
+      SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    add_dependencies(cli_test swarmpc_cli)
+    gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endif()
+  # The installed package works for a consumer (skipped under sanitizers: the consumer would
+  # need the sanitizer runtime flags too).
+  if(NOT SWARMPC_SANITIZE)
+    add_test(NAME install.find_package_consumer
+             COMMAND ${PROJECT_SOURCE_DIR}/tests/install_consumer_test.sh
+                     ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+    set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 600)
+  endif()
+endif()
+
+# --- benchmarks and examples ---------------------------------------------------------------------------
+if(SWARMPC_BUILD_BENCHMARKS)
+  find_package(benchmark QUIET)
+  file(GLOB bench_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cc)
+  if(benchmark_FOUND AND bench_sources)
+    add_executable(swarmpc_benchmarks ${bench_sources})
+    target_link_libraries(swarmpc_benchmarks PRIVATE swarmpc benchmark::benchmark_main
+                          swarmpc_warnings)
+  endif()
+endif()
+if(SWARMPC_BUILD_EXAMPLES)
+  file(GLOB example_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.cc)
+  foreach(example IN LISTS example_sources)
+    get_filename_component(name ${example} NAME_WE)
+    add_executable(example_${name} ${example})
+    target_link_libraries(example_${name} PRIVATE swarmpc swarmpc_warnings)
+    if(SWARMPC_BUILD_TESTS)
+      add_test(NAME example.${name} COMMAND example_${name})
+    endif()
+  endforeach()
+endif()
+
+# --- install and package config -------------------------------------------------------------------------
+install(TARGETS swarmpc EXPORT swarmpcTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS swarmpc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/swarmpc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY scenarios/ DESTINATION ${CMAKE_INSTALL_DATADIR}/swarmpc/scenarios)
+install(EXPORT swarmpcTargets NAMESPACE swarmpc::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/swarmpc)
+configure_package_config_file(cmake/swarmpcConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/swarmpcConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/swarmpc)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/swarmpcConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/swarmpcConfig.cmake
+        ${PROJECT_BINARY_DIR}/swarmpcConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/swarmpc)

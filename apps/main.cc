@@ -1,0 +1,217 @@
+// swarmpc: the command-line tool. Exit codes: 0 run completed (whatever its outcome),
+// 1 internal failure, 2 bad input (scenario, options).
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "swarmpc/common/log.h"
+#include "swarmpc/control/controller.h"
+#include "swarmpc/io/run_output.h"
+#include "swarmpc/scenario/builtin_scenarios.h"
+#include "swarmpc/scenario/scenario_parser.h"
+#include "swarmpc/sim/runner.h"
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitInternal = 1;
+constexpr int kExitBadInput = 2;
+
+/// Bad input discovered by the CLI itself (not by the scenario parser).
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Progress on stderr: a redrawn bar on a terminal, a plain line every 10% otherwise.
+class Progress {
+ public:
+  explicit Progress(bool enabled) : enabled_(enabled), tty_(isatty(fileno(stderr)) != 0) {}
+  void Update(double t, double total) {
+    if (!enabled_ || total <= 0) return;
+    const int percent = static_cast<int>(std::floor(100.0 * t / total + 1e-9));
+    if (tty_) {
+      const int width = 40, filled = width * percent / 100;
+      std::fprintf(stderr, "\r[%s%s] %3d%%  t = %.1f / %.1f s", std::string(filled, '#').c_str(),
+                   std::string(width - filled, ' ').c_str(), percent, t, total);
+      if (percent >= 100) std::fprintf(stderr, "\n");
+    } else if (percent / 10 > last_decile_) {
+      last_decile_ = percent / 10;
+      std::fprintf(stderr, "progress %d%% (t = %.1f / %.1f s)\n", percent, t, total);
+    }
+    std::fflush(stderr);
+  }
+
+ private:
+  bool enabled_, tty_;
+  int last_decile_ = -1;
+};
+
+std::string FormatOptional(const std::optional<double>& v, const char* unit) {
+  if (!v) return "n/a";
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(3);
+  s << *v << unit;
+  return s.str();
+}
+
+void PrintSummary(const swarmpc::RunMetrics& m, const std::string& out_dir) {
+  auto row = [](const std::string& key, const std::string& value) {
+    std::printf("  %-24s %s\n", key.c_str(), value.c_str());
+  };
+  char buf[128];
+  std::printf("\nswarmpc run: %s (%s controller, %d agent%s, seed %llu)\n", m.scenario.c_str(),
+              m.controller.c_str(), m.agents, m.agents == 1 ? "" : "s",
+              static_cast<unsigned long long>(m.seed));
+  std::snprintf(buf, sizeof buf, "%d / %d%s", m.reached, m.agents, m.all_reached ? " (all)" : "");
+  row("reached goal", buf);
+  row("makespan", FormatOptional(m.makespan_s, " s"));
+  row("collisions", std::to_string(m.collisions));
+  row("min agent clearance", FormatOptional(m.min_agent_clearance_m, " m"));
+  row("min obstacle clearance", FormatOptional(m.min_obstacle_clearance_m, " m"));
+  row("solver failures", std::to_string(m.solver_failures));
+  std::snprintf(buf, sizeof buf, "%.2f median, %.2f p95, %.2f max (%ld solves)",
+                m.solve_time_ms.p50, m.solve_time_ms.p95, m.solve_time_ms.max,
+                m.solve_time_ms.count);
+  row("solve time [ms]", buf);
+  std::snprintf(buf, sizeof buf, "%.1f s simulated in %.2f s wall (real-time factor %.1f)",
+                m.sim_time_s, m.wall_time_s, m.wall_time_s > 0 ? m.sim_time_s / m.wall_time_s : 0);
+  row("time", buf);
+  row("results", out_dir + "/{metrics.json,trajectory.csv}");
+}
+
+std::vector<swarmpc::ScenarioOverride> CollectOverrides(const std::vector<std::string>& sets,
+                                                        const std::string& controller,
+                                                        const std::optional<long long>& seed) {
+  std::vector<swarmpc::ScenarioOverride> overrides;
+  for (const std::string& s : sets) overrides.push_back(swarmpc::ParseOverride(s));
+  if (!controller.empty()) {
+    const std::vector<std::string> known = swarmpc::KnownControllerTypes();
+    if (std::find(known.begin(), known.end(), controller) == known.end()) {
+      std::string list;
+      for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
+      throw UsageError("--controller: unknown controller type '" + controller +
+                       "' (known: " + list + ")");
+    }
+    overrides.push_back({"controller.type", controller});
+  }
+  if (seed) {
+    if (*seed < 0) throw UsageError("--seed must be a non-negative integer");
+    overrides.push_back({"simulation.seed", std::to_string(*seed)});
+  }
+  return overrides;
+}
+
+int RunCommand(const std::string& scenario_arg, std::string out_dir, const std::string& controller,
+               const std::optional<long long>& seed, const std::vector<std::string>& sets,
+               bool quiet) {
+  const swarmpc::Scenario scenario =
+      swarmpc::LoadScenario(scenario_arg, CollectOverrides(sets, controller, seed));
+  if (out_dir.empty()) out_dir = "runs/" + scenario.name;
+  std::error_code ec;  // fail before flying, not after
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec || !std::filesystem::is_directory(out_dir)) {
+    throw UsageError("--out " + out_dir + ": cannot create directory" +
+                     (ec ? ": " + ec.message() : ""));
+  }
+  Progress progress(!quiet);
+  swarmpc::RunOptions options;
+  options.progress = [&](double t, double total) { progress.Update(t, total); };
+  swarmpc::RunResult result;
+  try {
+    result = swarmpc::RunScenario(scenario, options);
+  } catch (const std::invalid_argument& e) {  // controller could not be built from the input
+    throw UsageError(scenario.source + ": controller: " + e.what());
+  }
+  swarmpc::WriteRunOutputs(out_dir, scenario, result);
+  PrintSummary(result.metrics, out_dir);
+  return kExitOk;
+}
+
+int ScenariosCommand() {
+  const auto all = swarmpc::BuiltinScenarios();
+  size_t width = 0;
+  for (const auto& s : all) width = std::max(width, s.name.size());
+  for (const auto& s : all) {
+    std::printf("%-*s  %s\n", static_cast<int>(width), s.name.c_str(), s.description.c_str());
+  }
+  return kExitOk;
+}
+
+int ValidateCommand(const std::string& file, const std::vector<std::string>& sets) {
+  const swarmpc::Scenario s = swarmpc::LoadScenario(file, CollectOverrides(sets, "", {}));
+  std::printf("%s: ok (%s: %zu agents, %zu obstacles, controller %s, %.1f s)\n", s.source.c_str(),
+              s.name.c_str(), s.agents.size(), s.world.obstacles.size(), s.controller.type.c_str(),
+              s.duration);
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"swarmpc: safe navigation of drone swarms with model predictive control"};
+  app.set_version_flag("--version", std::string("swarmpc ") + SWARMPC_VERSION);
+  app.require_subcommand(1);
+  bool verbose = false;
+  app.add_flag("-v,--verbose", verbose, "Log solver and controller details to stderr");
+
+  std::string scenario_arg, out_dir, controller;
+  std::optional<long long> seed;
+  std::vector<std::string> sets;
+  bool quiet = false;
+  CLI::App* run = app.add_subcommand("run", "Fly a scenario in closed loop and write its results");
+  run->add_option("scenario", scenario_arg, "Scenario file or built-in name (see `scenarios`)")
+      ->required();
+  run->add_option("--out", out_dir, "Output directory (default runs/<scenario name>)");
+  run->add_option("--controller", controller, "Controller type, overrides controller.type");
+  run->add_option("--seed", seed, "Random seed, overrides simulation.seed");
+  run->add_option("--set", sets, "Override a scenario key: key.path=value (repeatable)");
+  run->add_flag("-q,--quiet", quiet, "No progress output");
+
+  CLI::App* scenarios = app.add_subcommand("scenarios", "List the built-in scenarios");
+  std::string validate_file;
+  std::vector<std::string> validate_sets;
+  CLI::App* validate = app.add_subcommand("validate", "Check a scenario file and exit");
+  validate->add_option("file", validate_file, "Scenario file or built-in name")->required();
+  validate->add_option("--set", validate_sets, "Override a scenario key: key.path=value");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitBadInput;
+  }
+
+  swarmpc::SetLogSink(
+      [](swarmpc::LogLevel level, std::string_view message) {
+        static const char* kNames[] = {"debug", "info", "warning", "error"};
+        std::fprintf(stderr, "[%s] %.*s\n", kNames[static_cast<int>(level)],
+                     static_cast<int>(message.size()), message.data());
+      },
+      verbose ? swarmpc::LogLevel::kDebug : swarmpc::LogLevel::kWarning);
+
+  try {
+    if (*run) return RunCommand(scenario_arg, out_dir, controller, seed, sets, quiet);
+    if (*scenarios) return ScenariosCommand();
+    if (*validate) return ValidateCommand(validate_file, validate_sets);
+  } catch (const swarmpc::ScenarioError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "internal error: %s\n", e.what());
+    return kExitInternal;
+  }
+  return kExitInternal;
+}

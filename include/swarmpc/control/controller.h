@@ -1,0 +1,63 @@
+// The interface between the world and any swarm controller (tracking, centralised, ORCA-MPC...).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "swarmpc/common/types.h"
+#include "swarmpc/scenario/scenario.h"
+
+namespace swarmpc {
+
+/// What one drone knows at a control tick: its measured (possibly noisy) state and the goal it
+/// was told. Never the simulator's ground truth.
+struct AgentObservation {
+  State state = State::Zero();
+  Vec3 goal = Vec3::Zero();
+};
+
+/// What the controller is given at a control tick.
+struct SwarmObservation {
+  double time = 0.0;  ///< [s] since the start of the run
+  std::vector<AgentObservation> agents;
+};
+
+/// The controller's output for one drone.
+struct AgentCommand {
+  /// Commanded wrench [thrust N (absolute), Mx, My, Mz N m] in the body frame; the vehicle's
+  /// low-level controller (the mixer) turns it into rotor speeds. Always finite.
+  Input wrench = Input::Zero();
+  /// True when the solver failed and the documented fallback produced `wrench`.
+  bool fallback = false;
+  /// Predicted positions over the horizon (for logs and reports); may be empty.
+  std::vector<Vec3> predicted_positions;
+};
+
+/// Timing and health of one control tick.
+struct ControlStepStats {
+  /// Solve time [s] of each optimisation solved during the tick (one per drone for
+  /// per-drone controllers, one for a centralised controller).
+  std::vector<double> solve_times_s;
+  int solver_failures = 0;   ///< solves that failed this tick (their drones used the fallback)
+  double wall_time_s = 0.0;  ///< wall time of the whole tick
+};
+
+/// A controller for the whole swarm. `Compute` is called once per control period.
+class SwarmController {
+ public:
+  virtual ~SwarmController() = default;
+  virtual std::string name() const = 0;
+  /// Fills one command per agent (`commands` is resized). Never throws in the control loop.
+  virtual void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
+                       ControlStepStats* stats) = 0;
+};
+
+/// Builds the controller `scenario.controller.type` for `scenario`. Throws std::invalid_argument
+/// with a user-facing message when the type is unknown, not available, or its options are bad.
+std::unique_ptr<SwarmController> MakeController(const Scenario& scenario);
+
+/// Controller types that `MakeController` can build.
+std::vector<std::string> AvailableControllerTypes();
+
+}  // namespace swarmpc

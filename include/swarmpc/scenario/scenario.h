@@ -1,0 +1,105 @@
+// A mission: vehicle, world, agents, controller and simulator settings (scenario format v1).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "swarmpc/common/types.h"
+#include "swarmpc/dynamics/multirotor_model.h"
+#include "swarmpc/dynamics/vehicle.h"
+#include "swarmpc/geometry/polytope.h"
+
+namespace swarmpc {
+
+/// One drone of the mission.
+struct AgentSpec {
+  std::string name;
+  Vec3 start = Vec3::Zero();  ///< initial position [m], at rest and level
+  Vec3 goal = Vec3::Zero();   ///< goal position [m]
+  double start_yaw = 0.0;     ///< initial yaw [rad]
+};
+
+/// A static obstacle: a convex polytope plus the kind it was written as (for reports).
+struct ObstacleSpec {
+  enum class Kind { kBox, kPolytope, kHull };
+  Kind kind = Kind::kPolytope;
+  Polytope shape = Polytope::Box(Vec3::Zero(), Vec3::Ones());
+};
+
+struct WorldSpec {
+  Vec3 bounds_min = Vec3(-10, -10, 0);  ///< axis-aligned flight volume [m]
+  Vec3 bounds_max = Vec3(10, 10, 10);
+  std::vector<ObstacleSpec> obstacles;
+};
+
+/// Gaussian noise on the measured state (σ per component group). Zero = perfect sensing.
+struct SensorNoiseSpec {
+  double position = 0.0;  ///< [m]
+  double velocity = 0.0;  ///< [m/s]
+  double attitude = 0.0;  ///< [rad]
+  double rate = 0.0;      ///< [rad/s]
+};
+
+/// Wind: a constant mean plus gusts (first-order Gauss–Markov per axis).
+struct WindSpec {
+  Vec3 mean = Vec3::Zero();         ///< [m/s], inertial frame
+  double gust_sigma = 0.0;          ///< stationary standard deviation of the gusts [m/s], ≥ 0
+  double gust_time_constant = 2.0;  ///< correlation time of the gusts [s], > 0
+};
+
+/// Simulator (plant) settings.
+struct SimulationSpec {
+  double rate = 1000.0;    ///< physics rate [Hz], ≥ 100
+  std::uint64_t seed = 1;  ///< seeds every random process of the run
+  bool rotor_dynamics =
+      true;           ///< first-order rotor-speed lag (else rotors reach setpoints at once)
+  bool drag = false;  ///< linear drag on the air-relative velocity
+  WindSpec wind;
+  SensorNoiseSpec noise;
+};
+
+/// Limits of the linear MPC (mission §2): symmetric boxes |·| ≤ limit.
+struct MpcLimits {
+  Vec3 velocity = Vec3(1.5, 1.5, 0.5);      ///< [m/s]
+  double angle = 0.3;                       ///< roll, pitch and yaw [rad]
+  double rate = 0.5;                        ///< body rates [rad/s]
+  Input input = Input(2.0, 1.0, 1.0, 1.0);  ///< thrust deviation from hover [N], moments [N m]
+};
+
+/// Weight on the last predicted state of an MPC.
+enum class TerminalCost { kLqr, kStage };
+
+/// Controller settings shared by the controller types.
+struct ControllerSpec {
+  std::string type = "tracking";  ///< "tracking" (others arrive with later controllers)
+  double dt = 0.1;                ///< control period [s], a multiple of the physics step
+  int horizon = 20;               ///< prediction steps T ≥ 1
+  std::string solver = "ipopt";   ///< QP backend by name (`MakeQpSolver`)
+  Discretization discretization = Discretization::kZeroOrderHold;
+  /// Stage cost (2.9): diag(Q) over the 12 states, diag(R) over the 4 inputs.
+  Eigen::Matrix<double, kNx, 1> q_diag =
+      (Eigen::Matrix<double, kNx, 1>() << 3, 3, 3, 1.4, 1.4, 1, 0.1, 0.1, 0.1, 1, 1, 0.1)
+          .finished();
+  Input r_diag = Input(5, 6.5, 6.5, 6.5);
+  MpcLimits limits;
+  TerminalCost terminal_cost = TerminalCost::kLqr;
+  double solver_time_budget_s = 0.0;  ///< ≤ 0: none
+};
+
+/// A complete mission (scenario format version 1, see docs/scenario-format.md).
+struct Scenario {
+  int version = 1;
+  std::string name;
+  std::string description;
+  std::string source;            ///< file path, or "builtin:<name>"
+  double duration = 30.0;        ///< simulated seconds [s] > 0
+  double goal_tolerance = 0.25;  ///< [m] > 0
+  VehicleParams vehicle;
+  WorldSpec world;
+  std::vector<AgentSpec> agents;
+  ControllerSpec controller;
+  SimulationSpec simulation;
+};
+
+}  // namespace swarmpc

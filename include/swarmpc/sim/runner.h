@@ -1,0 +1,79 @@
+// Runs a scenario in closed loop: world → sensing → controller → plant, and measures it.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "swarmpc/common/types.h"
+#include "swarmpc/control/controller.h"
+#include "swarmpc/scenario/scenario.h"
+#include "swarmpc/sim/safety_monitor.h"
+
+namespace swarmpc {
+
+/// Summary statistics of a sample (all zero for an empty sample).
+struct SampleStats {
+  double mean = 0, std = 0, p50 = 0, p95 = 0, max = 0;
+  long count = 0;
+  static SampleStats Of(std::vector<double> values);
+};
+
+/// One row of the trajectory log: one agent at one control tick.
+struct TrajectorySample {
+  double time = 0.0;
+  int agent = 0;
+  State measured = State::Zero();
+  State truth = State::Zero();
+  Input command = Input::Zero();
+  std::vector<double> rotor_speeds;
+  bool fallback = false;
+};
+
+struct AgentOutcome {
+  std::string name;
+  bool reached = false;                ///< within goal tolerance at the end of the run
+  std::optional<double> arrival_time;  ///< start of the final stay inside the tolerance [s]
+  double final_distance = 0.0;         ///< to the goal at the end [m]
+};
+
+/// What a run measured (the fields of metrics.json).
+struct RunMetrics {
+  std::string scenario;
+  std::string controller;
+  int agents = 0;
+  std::uint64_t seed = 0;
+  double sim_time_s = 0.0;
+  bool all_reached = false;
+  int reached = 0;
+  std::optional<double> makespan_s;  ///< max arrival time, when all reached
+  int collisions = 0;
+  std::vector<CollisionEvent> collision_events;
+  std::optional<double> min_agent_clearance_m;
+  std::optional<double> min_obstacle_clearance_m;
+  int solver_failures = 0;
+  int controller_ticks = 0;
+  SampleStats solve_time_ms;  ///< per optimisation solved
+  SampleStats step_wall_ms;   ///< per control tick (all drones)
+  long saturated_commands = 0;
+  double wall_time_s = 0.0;
+  std::vector<AgentOutcome> agent_outcomes;
+};
+
+struct RunResult {
+  RunMetrics metrics;
+  std::vector<TrajectorySample> trajectory;
+};
+
+struct RunOptions {
+  bool record_trajectory = true;
+  /// Called after each control tick with (simulated time, duration); may be empty.
+  std::function<void(double, double)> progress;
+};
+
+/// Runs `scenario` with the controller it names. Throws std::invalid_argument when the
+/// controller cannot be built; everything in the loop is reported in the metrics instead.
+RunResult RunScenario(const Scenario& scenario, const RunOptions& options = {});
+
+}  // namespace swarmpc

@@ -1,0 +1,22 @@
+// Umbrella header: the whole public API of swarmpc.
+#pragma once
+
+#include "swarmpc/common/log.h"
+#include "swarmpc/common/types.h"
+#include "swarmpc/control/controller.h"
+#include "swarmpc/control/tracking_mpc.h"
+#include "swarmpc/dynamics/mixer.h"
+#include "swarmpc/dynamics/multirotor_model.h"
+#include "swarmpc/dynamics/vehicle.h"
+#include "swarmpc/geometry/polytope.h"
+#include "swarmpc/io/run_output.h"
+#include "swarmpc/qp/ocp_qp.h"
+#include "swarmpc/qp/qp_solver.h"
+#include "swarmpc/scenario/builtin_scenarios.h"
+#include "swarmpc/scenario/scenario.h"
+#include "swarmpc/scenario/scenario_parser.h"
+#include "swarmpc/sim/disturbances.h"
+#include "swarmpc/sim/multirotor_plant.h"
+#include "swarmpc/sim/runner.h"
+#include "swarmpc/sim/safety_monitor.h"
+#include "swarmpc/sim/simulator.h"

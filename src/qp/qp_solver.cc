@@ -1,0 +1,68 @@
+#include "swarmpc/qp/qp_solver.h"
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <new>
+#include <string>
+
+#include "swarmpc/qp/ipopt_qp_solver.h"
+
+namespace swarmpc {
+
+bool QpSolverOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& message) {
+    if (error != nullptr) *error = message;
+    return false;
+  };
+  if (!(tolerance > 0.0) || !std::isfinite(tolerance)) {
+    return fail("QpSolverOptions.tolerance must be positive and finite, got " +
+                std::to_string(tolerance));
+  }
+  if (max_iterations <= 0) {
+    return fail("QpSolverOptions.max_iterations must be positive, got " +
+                std::to_string(max_iterations));
+  }
+  if (std::isnan(time_budget_s)) return fail("QpSolverOptions.time_budget_s is NaN");
+  if (error != nullptr) error->clear();
+  return true;
+}
+
+const char* ToString(QpStatus status) {
+  switch (status) {
+    case QpStatus::kSolved:
+      return "solved";
+    case QpStatus::kMaxIterations:
+      return "max_iterations";
+    case QpStatus::kInfeasible:
+      return "infeasible";
+    case QpStatus::kTimeBudgetExceeded:
+      return "time_budget_exceeded";
+    case QpStatus::kNumericalError:
+      return "numerical_error";
+  }
+  return "unknown";
+}
+
+std::string QpSummary::BriefReport() const {
+  char buffer[256];
+  std::snprintf(buffer, sizeof(buffer),
+                "QP %s: %d iterations, objective %.9e, primal %.2e, dual %.2e, gap %.2e, "
+                "%.3f ms",
+                ToString(status), iterations, objective, primal_residual, dual_residual,
+                duality_gap, solve_time_s * 1e3);
+  std::string report(buffer);
+  if (!message.empty()) report += " (" + message + ")";
+  return report;
+}
+
+std::unique_ptr<QpSolver> MakeQpSolver(const std::string& name) {
+  try {
+    if (name == "ipopt") return std::make_unique<IpoptQpSolver>();
+  } catch (const std::bad_alloc&) {
+    return nullptr;
+  }
+  return nullptr;
+}
+
+}  // namespace swarmpc

@@ -1,0 +1,41 @@
+#include "swarmpc/sim/disturbances.h"
+
+#include <cmath>
+
+namespace swarmpc {
+
+std::uint64_t DeriveSeed(std::uint64_t seed, std::uint64_t stream) {
+  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (stream + 1);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+WindField::WindField(const WindSpec& spec, std::uint64_t seed) : spec_(spec), rng_(seed) {
+  if (spec_.gust_sigma > 0) {
+    for (int i = 0; i < 3; ++i) gust_[i] = spec_.gust_sigma * normal_(rng_);
+  }
+}
+
+void WindField::Step(double dt) {
+  if (spec_.gust_sigma <= 0) return;
+  // Exact discretisation of the Ornstein–Uhlenbeck process: keeps σ for any dt.
+  const double a = std::exp(-dt / spec_.gust_time_constant);
+  const double b = spec_.gust_sigma * std::sqrt(1.0 - a * a);
+  for (int i = 0; i < 3; ++i) gust_[i] = a * gust_[i] + b * normal_(rng_);
+}
+
+StateSensor::StateSensor(const SensorNoiseSpec& spec, std::uint64_t seed)
+    : spec_(spec), rng_(seed) {}
+
+State StateSensor::Measure(const State& truth) {
+  State x = truth;
+  const double sigma[4] = {spec_.position, spec_.velocity, spec_.attitude, spec_.rate};
+  for (int group = 0; group < 4; ++group) {
+    if (sigma[group] <= 0) continue;
+    for (int i = 0; i < 3; ++i) x[3 * group + i] += sigma[group] * normal_(rng_);
+  }
+  return x;
+}
+
+}  // namespace swarmpc

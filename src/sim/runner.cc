@@ -1,0 +1,137 @@
+#include "swarmpc/sim/runner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "swarmpc/sim/simulator.h"
+
+namespace swarmpc {
+
+SampleStats SampleStats::Of(std::vector<double> values) {
+  SampleStats s;
+  s.count = static_cast<long>(values.size());
+  if (values.empty()) return s;
+  std::sort(values.begin(), values.end());
+  double sum = 0, sum_sq = 0;
+  for (double v : values) sum += v;
+  s.mean = sum / values.size();
+  for (double v : values) sum_sq += (v - s.mean) * (v - s.mean);
+  s.std = values.size() > 1 ? std::sqrt(sum_sq / (values.size() - 1)) : 0.0;
+  // Nearest-rank percentiles.
+  auto rank = [&](double p) {
+    const auto idx = static_cast<size_t>(std::ceil(p * values.size())) - 1;
+    return values[std::min(idx, values.size() - 1)];
+  };
+  s.p50 = rank(0.50);
+  s.p95 = rank(0.95);
+  s.max = values.back();
+  return s;
+}
+
+RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
+  using Clock = std::chrono::steady_clock;
+  const auto wall_start = Clock::now();
+
+  std::unique_ptr<SwarmController> controller = MakeController(scenario);
+  Simulator sim(scenario);
+  const int n = sim.num_agents();
+  const int steps_per_tick =
+      std::max(1, static_cast<int>(std::lround(scenario.controller.dt * scenario.simulation.rate)));
+  const int ticks = static_cast<int>(std::ceil(scenario.duration / scenario.controller.dt - 1e-9));
+
+  RunResult result;
+  RunMetrics& m = result.metrics;
+  m.scenario = scenario.name;
+  m.controller = controller->name();
+  m.agents = n;
+  m.seed = scenario.simulation.seed;
+
+  SwarmObservation observation;
+  observation.agents.resize(n);
+  for (int i = 0; i < n; ++i) observation.agents[i].goal = scenario.agents[i].goal;
+  std::vector<AgentCommand> commands;
+  std::vector<double> solve_ms, step_ms;
+  std::vector<std::optional<double>> entered(n);  // start of the current stay in tolerance
+
+  auto update_arrivals = [&]() {
+    for (int i = 0; i < n; ++i) {
+      const double d = (sim.truth(i).position - scenario.agents[i].goal).norm();
+      if (d <= scenario.goal_tolerance) {
+        if (!entered[i]) entered[i] = sim.time();
+      } else {
+        entered[i].reset();
+      }
+    }
+  };
+  update_arrivals();
+
+  for (int tick = 0; tick < ticks; ++tick) {
+    observation.time = sim.time();
+    for (int i = 0; i < n; ++i) observation.agents[i].state = sim.Measure(i);
+    ControlStepStats stats;
+    const auto tick_start = Clock::now();
+    controller->Compute(observation, &commands, &stats);
+    const double tick_wall = std::chrono::duration<double>(Clock::now() - tick_start).count();
+    step_ms.push_back(1e3 * (stats.wall_time_s > 0 ? stats.wall_time_s : tick_wall));
+    for (double t : stats.solve_times_s) solve_ms.push_back(1e3 * t);
+    m.solver_failures += stats.solver_failures;
+
+    for (int i = 0; i < n; ++i) {
+      Input wrench = commands[i].wrench;
+      if (!wrench.allFinite()) {  // never fly a NaN: brake at hover thrust instead
+        wrench = Input(scenario.vehicle.hover_thrust(), 0, 0, 0);
+        ++m.solver_failures;
+      }
+      sim.SetCommand(i, wrench);
+      if (options.record_trajectory) {
+        TrajectorySample sample;
+        sample.time = sim.time();
+        sample.agent = i;
+        sample.measured = observation.agents[i].state;
+        sample.truth = sim.TrueState(i);
+        sample.command = wrench;
+        const RotorVector& rotors = sim.rotor_setpoints(i);
+        sample.rotor_speeds.assign(rotors.data(), rotors.data() + rotors.size());
+        sample.fallback = commands[i].fallback;
+        result.trajectory.push_back(std::move(sample));
+      }
+    }
+    // Advance one control period, tracking arrivals at physics resolution.
+    for (int s = 0; s < steps_per_tick; ++s) {
+      sim.Advance(1);
+      update_arrivals();
+    }
+    ++m.controller_ticks;
+    if (options.progress) options.progress(sim.time(), scenario.duration);
+  }
+
+  m.sim_time_s = sim.time();
+  m.reached = 0;
+  double makespan = 0.0;
+  for (int i = 0; i < n; ++i) {
+    AgentOutcome outcome;
+    outcome.name = scenario.agents[i].name;
+    outcome.final_distance = (sim.truth(i).position - scenario.agents[i].goal).norm();
+    outcome.reached = entered[i].has_value();
+    outcome.arrival_time = entered[i];
+    if (outcome.reached) {
+      ++m.reached;
+      makespan = std::max(makespan, *entered[i]);
+    }
+    m.agent_outcomes.push_back(outcome);
+  }
+  m.all_reached = (m.reached == n);
+  if (m.all_reached) m.makespan_s = makespan;
+  m.collision_events = sim.safety().collisions();
+  m.collisions = static_cast<int>(m.collision_events.size());
+  m.min_agent_clearance_m = sim.safety().min_agent_clearance();
+  m.min_obstacle_clearance_m = sim.safety().min_obstacle_clearance();
+  m.solve_time_ms = SampleStats::Of(std::move(solve_ms));
+  m.step_wall_ms = SampleStats::Of(std::move(step_ms));
+  m.saturated_commands = sim.saturated_commands();
+  m.wall_time_s = std::chrono::duration<double>(Clock::now() - wall_start).count();
+  return result;
+}
+
+}  // namespace swarmpc

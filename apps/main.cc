@@ -139,10 +139,16 @@ int RunCommand(const std::string& scenario_arg, std::string out_dir, const std::
 
 int ScenariosCommand() {
   const auto all = swarmpc::BuiltinScenarios();
+  const std::vector<std::string> available = swarmpc::AvailableControllerTypes();
   size_t width = 0;
   for (const auto& s : all) width = std::max(width, s.name.size());
   for (const auto& s : all) {
-    std::printf("%-*s  %s\n", static_cast<int>(width), s.name.c_str(), s.description.c_str());
+    // Say when a built-in needs a controller this build does not have yet.
+    const std::string type = swarmpc::LoadScenario(s.name).controller.type;
+    const bool runnable = std::find(available.begin(), available.end(), type) != available.end();
+    const std::string note = runnable ? "" : " [needs controller " + type + "]";
+    std::printf("%-*s  %s%s\n", static_cast<int>(width), s.name.c_str(), s.description.c_str(),
+                note.c_str());
   }
   return kExitOk;
 }

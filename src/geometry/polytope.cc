@@ -383,30 +383,29 @@ bool Polytope::Contains(const Vec3& p, double margin) const {
   return true;
 }
 
-double Polytope::SignedDistance(const Vec3& p) const {
-  int worst_row = 0;
+double Polytope::MostViolatedRow(const Vec3& p, int* row) const {
   double violation = -std::numeric_limits<double>::infinity();
+  *row = 0;
   for (Eigen::Index i = 0; i < A_.rows(); ++i) {
     const double s = A_.row(i).dot(p) - b_(i);
     if (s > violation) {
       violation = s;
-      worst_row = static_cast<int>(i);
+      *row = static_cast<int>(i);
     }
   }
+  return violation;
+}
+
+double Polytope::SignedDistance(const Vec3& p) const {
+  int worst_row = 0;
+  const double violation = MostViolatedRow(p, &worst_row);
   if (violation <= 0.0) return violation;  // inside: −(distance to the nearest facet plane)
   return DistanceOutside(p, worst_row, violation, nullptr);
 }
 
 Vec3 Polytope::ClosestPoint(const Vec3& p) const {
   int worst_row = 0;
-  double violation = -std::numeric_limits<double>::infinity();
-  for (Eigen::Index i = 0; i < A_.rows(); ++i) {
-    const double s = A_.row(i).dot(p) - b_(i);
-    if (s > violation) {
-      violation = s;
-      worst_row = static_cast<int>(i);
-    }
-  }
+  const double violation = MostViolatedRow(p, &worst_row);
   if (violation <= 0.0) return p;
   Vec3 closest;
   DistanceOutside(p, worst_row, violation, &closest);

@@ -457,7 +457,7 @@ TEST(ScenarioParserTest, CircleGeneratorMakesAntipodalGoals) {
   const Vec3 center(0, 0, 2);
   for (std::size_t i = 0; i < s.agents.size(); ++i) {
     const AgentSpec& a = s.agents[i];
-    EXPECT_EQ(a.name, "d" + std::to_string(i + 1));
+    EXPECT_EQ(a.name, std::string(1, 'd').append(std::to_string(i + 1)));
     EXPECT_NEAR((a.start - center).norm(), 4.0, 1e-12);
     EXPECT_NEAR(a.start.z(), 2.0, 1e-12);
     EXPECT_LT((a.goal - (2.0 * center - a.start)).norm(), 1e-12);
@@ -484,7 +484,7 @@ TEST(ScenarioParserTest, SphereGeneratorSpreadsPointsAndSwapsAntipodally) {
   Vec3 mean = Vec3::Zero();
   for (std::size_t i = 0; i < s.agents.size(); ++i) {
     const AgentSpec& a = s.agents[i];
-    EXPECT_EQ(a.name, "d" + std::to_string(i + 1));
+    EXPECT_EQ(a.name, std::string(1, 'd').append(std::to_string(i + 1)));
     EXPECT_NEAR((a.start - center).norm(), 4.0, 1e-12);
     EXPECT_LT((a.goal - (2.0 * center - a.start)).norm(), 1e-12);
     mean += a.start / 32.0;

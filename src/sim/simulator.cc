@@ -38,9 +38,9 @@ Simulator::Simulator(const Scenario& scenario)
 
 void Simulator::SetCommand(int agent, const Input& wrench) {
   bool saturated = false;
-  const Eigen::VectorXd omega = mixer_.RotorSpeedsFromWrench(wrench, &saturated);
+  mixer_.ComputeRotorSpeeds(wrench, &omega_scratch_, &saturated);
   if (saturated) ++saturated_commands_;
-  plants_[agent].SetRotorSetpoints(omega);
+  plants_[agent].SetRotorSetpoints(omega_scratch_);
 }
 
 void Simulator::Advance(int steps) {
@@ -51,7 +51,8 @@ void Simulator::Advance(int steps) {
       positions_[i] = plants_[i].state().position;
     }
     wind_.Step(physics_dt_);
-    time_ += physics_dt_;
+    ++step_count_;
+    time_ = static_cast<double>(step_count_) * physics_dt_;  // no drift from repeated sums
     safety_.Check(time_, positions_);
   }
 }

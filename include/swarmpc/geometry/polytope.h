@@ -77,6 +77,8 @@ class Polytope {
  private:
   Polytope() = default;
   void ComputeVertices(double tol);
+  // max_i (a_i·p − b_i), and the row `row` that attains it.
+  double MostViolatedRow(const Vec3& p, int* row) const;
   // Distance from p (outside, max violation `violation` at row `worst_row`) to P, and the
   // closest point when `closest` is not null.
   double DistanceOutside(const Vec3& p, int worst_row, double violation, Vec3* closest) const;

@@ -46,6 +46,8 @@ class Simulator {
   WindField wind_;
   SafetyMonitor safety_;
   std::vector<Vec3> positions_;
+  Eigen::VectorXd omega_scratch_;  // rotor speeds of the last command (no allocation per call)
+  long step_count_ = 0;
   double time_ = 0.0;
   double physics_dt_;
   long saturated_commands_ = 0;

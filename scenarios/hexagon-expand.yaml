@@ -1,7 +1,7 @@
 version: 1
 name: hexagon-expand
 description: Six Fireflies fly radially out from a 1.5 m hexagon at 2 m to a 5 m hexagon at 3 m; no paths cross.
-duration: 20
+duration: 10
 goal_tolerance: 0.25
 vehicle: firefly
 world:

@@ -1,14 +1,17 @@
 #!/usr/bin/env bash
 # Configures and builds swarmpc. Usage: scripts/build.sh [--sanitize] [BUILD_DIR]
-#   default BUILD_DIR: build (Release) or build-asan (--sanitize: ASan + UBSan, RelWithDebInfo).
+#   default BUILD_DIR: build (Release) or build-asan (--sanitize: ASan + UBSan at -O1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 sanitize=OFF
 build_type=Release
+extra=()
 dir=build
 if [ "${1:-}" = "--sanitize" ]; then
-  sanitize=ON; build_type=RelWithDebInfo; dir=build-asan; shift
+  # -O1 with line tables: compiles much faster than -O2 -g and still runs the suite quickly.
+  sanitize=ON; build_type=Debug; dir=build-asan; shift
+  extra=(-DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1")
 fi
 dir=${1:-$dir}
 werror=OFF
@@ -16,6 +19,7 @@ if [ "${CI:-}" = "true" ]; then werror=ON; fi
 
 mkdir -p "$dir"
 cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE="$build_type" \
-  -DSWARMPC_SANITIZE="$sanitize" -DSWARMPC_WERROR="$werror" > "$dir/configure.log" 2>&1 ||
+  -DSWARMPC_SANITIZE="$sanitize" -DSWARMPC_WERROR="$werror" "${extra[@]}" \
+  > "$dir/configure.log" 2>&1 ||
   { cat "$dir/configure.log"; exit 1; }
 cmake --build "$dir" -j "$(nproc)"

@@ -90,3 +90,23 @@ TEST(RunnerTest, ReachesGoalWithSensorNoiseWindAndDrag) {
 
 }  // namespace
 }  // namespace swarmpc
+
+namespace swarmpc {
+namespace {
+
+// The quick-start default: six drones, paths that never cross, no collision avoidance needed.
+TEST(RunnerTest, HexagonExpandAllArriveWithoutContact) {
+  RunOptions options;
+  options.record_trajectory = false;
+  const RunResult r = RunScenario(LoadScenario("hexagon-expand"), options);
+  EXPECT_TRUE(r.metrics.all_reached);
+  EXPECT_EQ(r.metrics.agents, 6);
+  EXPECT_EQ(r.metrics.collisions, 0);
+  EXPECT_EQ(r.metrics.solver_failures, 0);
+  ASSERT_TRUE(r.metrics.min_agent_clearance_m.has_value());
+  EXPECT_GT(*r.metrics.min_agent_clearance_m, 0.5);  // starts are 1.5 m apart, minus 2 × 0.32
+  EXPECT_EQ(r.metrics.solve_time_ms.count, 6 * r.metrics.controller_ticks);
+}
+
+}  // namespace
+}  // namespace swarmpc

@@ -110,3 +110,23 @@ TEST(RunnerTest, HexagonExpandAllArriveWithoutContact) {
 
 }  // namespace
 }  // namespace swarmpc
+
+namespace swarmpc {
+namespace {
+
+// The second preset flies with the same controller defaults: a 27 g nano-quadrotor, whose
+// rotors the default input limits would saturate if the MPC used them.
+TEST(RunnerTest, CrazyflieFliesPointToPointWithoutSaturating) {
+  RunOptions options;
+  options.record_trajectory = false;
+  const RunResult r = RunScenario(
+      LoadScenario("point-to-point",
+                   {{"vehicle", "crazyflie"}, {"agents.0.goal", "[2, 1, 1.5]"}, {"duration", "6"}}),
+      options);
+  EXPECT_TRUE(r.metrics.all_reached) << r.metrics.agent_outcomes[0].final_distance;
+  EXPECT_EQ(r.metrics.solver_failures, 0);
+  EXPECT_EQ(r.metrics.saturated_commands, 0);
+}
+
+}  // namespace
+}  // namespace swarmpc

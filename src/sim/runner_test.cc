@@ -88,12 +88,6 @@ TEST(RunnerTest, ReachesGoalWithSensorNoiseWindAndDrag) {
   EXPECT_TRUE(r.trajectory.empty());
 }
 
-}  // namespace
-}  // namespace swarmpc
-
-namespace swarmpc {
-namespace {
-
 // The quick-start default: six drones, paths that never cross, no collision avoidance needed.
 TEST(RunnerTest, HexagonExpandAllArriveWithoutContact) {
   RunOptions options;
@@ -107,12 +101,6 @@ TEST(RunnerTest, HexagonExpandAllArriveWithoutContact) {
   EXPECT_GT(*r.metrics.min_agent_clearance_m, 0.5);  // starts are 1.5 m apart, minus 2 × 0.32
   EXPECT_EQ(r.metrics.solve_time_ms.count, 6 * r.metrics.controller_ticks);
 }
-
-}  // namespace
-}  // namespace swarmpc
-
-namespace swarmpc {
-namespace {
 
 // The second preset flies with the same controller defaults: a 27 g nano-quadrotor, whose
 // rotors the default input limits would saturate if the MPC used them.

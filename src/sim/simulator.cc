@@ -52,8 +52,7 @@ void Simulator::Advance(int steps) {
     }
     wind_.Step(physics_dt_);
     ++step_count_;
-    time_ = static_cast<double>(step_count_) * physics_dt_;  // no drift from repeated sums
-    safety_.Check(time_, positions_);
+    safety_.Check(time(), positions_);
   }
 }
 

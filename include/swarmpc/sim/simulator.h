@@ -20,7 +20,7 @@ class Simulator {
   explicit Simulator(const Scenario& scenario);
 
   int num_agents() const { return static_cast<int>(plants_.size()); }
-  double time() const { return time_; }
+  double time() const { return static_cast<double>(step_count_) * physics_dt_; }
   double physics_dt() const { return physics_dt_; }
 
   /// Holds the wrench command [thrust, Mx, My, Mz] of `agent` until the next call: the mixer
@@ -47,8 +47,7 @@ class Simulator {
   SafetyMonitor safety_;
   std::vector<Vec3> positions_;
   Eigen::VectorXd omega_scratch_;  // rotor speeds of the last command (no allocation per call)
-  long step_count_ = 0;
-  double time_ = 0.0;
+  long step_count_ = 0;  // simulated time is step_count_ · physics_dt_ (no drift from sums)
   double physics_dt_;
   long saturated_commands_ = 0;
 };

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_common.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/io/run_output.h"
@@ -20,16 +21,32 @@
 #include "swarmpc/scenario/scenario_parser.h"
 #include "swarmpc/sim/runner.h"
 
+namespace swarmpc::cli {
+
+namespace {
+struct Registration {
+  int order;
+  CommandSetup setup;
+};
+std::vector<Registration>& Registry() {
+  static std::vector<Registration> registry;
+  return registry;
+}
+}  // namespace
+
+bool RegisterCommand(int order, CommandSetup setup) {
+  Registry().push_back({order, std::move(setup)});
+  return true;
+}
+
+}  // namespace swarmpc::cli
+
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitInternal = 1;
-constexpr int kExitBadInput = 2;
-
-/// Bad input discovered by the CLI itself (not by the scenario parser).
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using swarmpc::cli::kExitBadInput;
+using swarmpc::cli::kExitInternal;
+using swarmpc::cli::kExitOk;
+using swarmpc::cli::UsageError;
 
 /// Progress on stderr: a redrawn bar on a terminal, a plain line every 10% otherwise.
 class Progress {
@@ -190,6 +207,19 @@ int main(int argc, char** argv) {
   validate->add_option("file", validate_file, "Scenario file or built-in name")->required();
   validate->add_option("--set", validate_sets, "Override a scenario key: key.path=value");
 
+  // Commands in their own files (apps/*_command.cc), in their registered order.
+  auto registry = swarmpc::cli::Registry();
+  std::stable_sort(registry.begin(), registry.end(),
+                   [](const auto& a, const auto& b) { return a.order < b.order; });
+  std::vector<swarmpc::cli::CommandRunner> runners;
+  std::vector<CLI::App*> registered;
+  for (const auto& r : registry) {
+    const size_t before = app.get_subcommands({}).size();
+    runners.push_back(r.setup(app));
+    const auto subs = app.get_subcommands({});
+    registered.push_back(subs.size() > before ? subs.back() : nullptr);
+  }
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -209,6 +239,9 @@ int main(int argc, char** argv) {
     if (*run) return RunCommand(scenario_arg, out_dir, controller, seed, sets, quiet);
     if (*scenarios) return ScenariosCommand();
     if (*validate) return ValidateCommand(validate_file, validate_sets);
+    for (size_t i = 0; i < runners.size(); ++i) {
+      if (registered[i] != nullptr && *registered[i]) return runners[i]();
+    }
   } catch (const swarmpc::ScenarioError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return kExitBadInput;

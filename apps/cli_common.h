@@ -1,0 +1,31 @@
+// Shared pieces of the command-line tool: exit codes, usage errors, and the registry through
+// which each subcommand (one file per command under apps/) adds itself to `swarmpc`.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <stdexcept>
+#include <string>
+
+namespace swarmpc::cli {
+
+constexpr int kExitOk = 0;
+constexpr int kExitInternal = 1;
+constexpr int kExitBadInput = 2;
+
+/// Bad input discovered by the CLI itself (not by the scenario parser): exit code 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Runs a parsed subcommand and returns the exit code; may throw UsageError, ScenarioError.
+using CommandRunner = std::function<int()>;
+/// Adds a subcommand (with its options) to `app` and returns what runs it once parsed.
+using CommandSetup = std::function<CommandRunner(CLI::App& app)>;
+
+/// Registers a subcommand; `order` sorts the help listing. Call from a namespace-scope
+/// initialiser in the command's own file:
+///   const bool kRegistered = RegisterCommand(30, [](CLI::App& app) { ... });
+bool RegisterCommand(int order, CommandSetup setup);
+
+}  // namespace swarmpc::cli

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "swarmpc/qp/ipopt_qp_solver.h"
+#include "swarmpc/qp/riccati_qp_solver.h"
 
 namespace swarmpc {
 
@@ -59,6 +60,7 @@ std::string QpSummary::BriefReport() const {
 std::unique_ptr<QpSolver> MakeQpSolver(const std::string& name) {
   try {
     if (name == "ipopt") return std::make_unique<IpoptQpSolver>();
+    if (name == "riccati") return std::make_unique<RiccatiQpSolver>();
   } catch (const std::bad_alloc&) {
     return nullptr;
   }

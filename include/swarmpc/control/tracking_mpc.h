@@ -30,7 +30,7 @@ struct TrackingMpcOptions {
   double body_radius = 0.0;
   /// Penalty on violating the (soft) state bounds: ½ w s² + w₁ s per unit of violation.
   double state_bound_l2 = 1e4, state_bound_l1 = 1e3;
-  std::string solver = "ipopt";
+  std::string solver = "riccati";
   QpSolverOptions solver_options;
 
   bool IsValid(std::string* error) const;

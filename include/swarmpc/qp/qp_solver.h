@@ -60,7 +60,8 @@ class QpSolver {
                           OcpQpSolution* solution) = 0;
 };
 
-/// Backends by name: "ipopt" (reference). Returns nullptr for an unknown name.
+/// Backends by name: "riccati" (structured interior point, the fast default), "ipopt"
+/// (reference). Returns nullptr for an unknown name.
 std::unique_ptr<QpSolver> MakeQpSolver(const std::string& name);
 
 }  // namespace swarmpc

@@ -1,0 +1,1315 @@
+#include "swarmpc/qp/riccati_qp_solver.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace swarmpc {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+// Row kinds inside a stage, in this order: state bounds (stages ≥ 1), input bounds, general rows.
+enum RowKind : unsigned char { kStateRow, kInputRow, kGeneralRow };
+
+}  // namespace
+
+/// Everything `Solve` touches, sized once per problem structure.
+///
+/// Rows: every constraint row of every stage lives in flat arrays indexed by j; stage k's rows
+/// are j ∈ [row_begin[k], row_begin[k+1]) as [state rows | input rows | general rows]. A side
+/// of a row without a finite bound has mask 0 (its t = 1, z = 0 and all its terms vanish).
+struct RiccatiQpSolver::Workspace {
+  struct Stage {
+    int nx = 0, nu = 0, nxn = 0, ng = 0;
+    int row_begin = 0, n_xrows = 0, n_urows = 0;
+    std::vector<int> xrow_index, urow_index;  // which state / input component each row bounds
+    // Iterate and step.
+    VectorXd x, u, pi, dx, du, dpi;
+    // Residuals: stationarity (x and u parts), dynamics; Newton right-hand side.
+    VectorXd rx, ru, rdyn, gx, gu;
+    // Barrier-augmented Hessian blocks, dynamics [A B], Riccati factors.
+    MatrixXd Qb, Sb, Rb, DC, DD, AB, PAB, M, Lr, K, P;
+    VectorXd dg;  // effective diagonal of the general rows
+    VectorXd p, kk, pc, re, tmp_x, tmp_u;
+    // Dense kernels for this stage's sizes (see StageKernels).
+    bool (*factor)(Stage&, const Stage&, bool, double, double) = nullptr;
+    void (*backward)(Stage&, const Stage&, bool) = nullptr;
+    void (*forward)(Stage&, Stage&, bool) = nullptr;
+  };
+
+  // Structure signature (sizes and bound / soft patterns) the workspace was built for.
+  std::vector<int> signature;
+  std::vector<int> new_signature;  // scratch for the next problem's signature
+  std::vector<Stage> stages;
+  int num_rows = 0;
+  int num_pairs = 0;  // complementarity pairs: finite sides + soft slacks
+
+  // Row data (flat over all stages).
+  VectorXd lo, hi, rho, sig;
+  VectorXd bound_scale;  // max(|lo|, |hi|) over the finite sides
+  std::vector<unsigned char> has_lo, has_hi, soft;
+  // Row iterates.
+  VectorXd tl, tu, zl, zu, s, zs;
+  // Row residuals and eliminated quantities.
+  VectorXd v, rpl, rpu, rs, rcl, rcu, rcs, Du, Dl, Ds, Einv, d, e, f, gl, gu, gs;
+  // Row steps (and the affine ones kept for the corrector).
+  VectorXd dv, dtl, dtu, dzl, dzu, ds, dzs;
+  VectorXd dtl_a, dtu_a, dzl_a, dzu_a, ds_a, dzs_a;
+  // Per-row scratch for the transposed row product.
+  VectorXd y;
+
+  // Scales and measures of the current iterate.
+  bool have_previous = false;  // the iterate in the workspace is a previous solve's result
+  double primal_res = 0, dual_res = 0, gap_max = 0, mu = 0;
+  double primal_scale = 1, dual_scale = 1, cost_scale = 1, z_max = 0;
+};
+
+namespace {
+
+using Workspace = RiccatiQpSolver::Workspace;
+using Stage = Workspace::Stage;
+
+bool IsFinite(double v) { return std::isfinite(v); }
+
+constexpr int SumDim(int a, int b) {
+  return a == Eigen::Dynamic || b == Eigen::Dynamic ? Eigen::Dynamic : a + b;
+}
+
+/// The dense per-stage linear algebra of the Riccati recursion, for stage sizes known at
+/// compile time (NX states, NU inputs, NXN next states; Eigen::Dynamic for any). Fixed sizes
+/// let Eigen unroll and vectorise the small products instead of going through its blocked GEMM,
+/// whose packing overhead dominates at 12×16 (measured: 2.2 M instructions per iteration on the
+/// firefly QP with dynamic sizes). All operands are Maps on the workspace's storage: no copies,
+/// no allocation.
+template <int NX, int NU, int NXN>
+struct StageKernels {
+  static constexpr int NW = SumDim(NX, NU);
+  template <int R, int C>
+  using Mat = Eigen::Map<Eigen::Matrix<double, R, C>>;
+  template <int R, int C>
+  using CMat = Eigen::Map<const Eigen::Matrix<double, R, C>>;
+  template <int R>
+  using Vec = Eigen::Map<Eigen::Matrix<double, R, 1>>;
+  template <int R>
+  using CVec = Eigen::Map<const Eigen::Matrix<double, R, 1>>;
+
+  /// PAB = P'[A B], M = [A B]ᵀPAB (stage 0: only its input block), R̃ = R̄ + M_uu + reg
+  /// factored in place (L in Lr), and for k ≥ 1: K = −R̃⁻¹(S̄ + M_ux), P = Q̄ + M_xx + S̃ᵀK.
+  static bool Factor(Stage& s, const Stage& next, bool first, double reg, double rel_reg) {
+    const int nx = s.nx, nu = s.nu, nxn = s.nxn, nw = nx + nu;
+    CMat<NXN, NXN> Pn(next.P.data(), nxn, nxn);
+    CMat<NXN, NW> AB(s.AB.data(), nxn, nw);
+    Mat<NXN, NW> PAB(s.PAB.data(), nxn, nw);
+    Mat<NW, NW> M(s.M.data(), nw, nw);
+    // PAB column by column as axpys over P's columns (vectorises over the 12 rows; Eigen's
+    // product for these sizes goes through GEMM packing or scalar loops).
+    for (int c = 0; c < nw; ++c) {
+      auto out = PAB.col(c);
+      out.noalias() = Pn.col(0) * AB(0, c);
+      for (int i = 1; i < nxn; ++i) out.noalias() += Pn.col(i) * AB(i, c);
+    }
+    if (!first) {
+      // M is symmetric: one triangle of dot products, mirrored.
+      for (int c = 0; c < nw; ++c) {
+        for (int r = 0; r <= c; ++r) {
+          const double v = AB.col(r).dot(PAB.col(c));
+          M(r, c) = v;
+          M(c, r) = v;
+        }
+      }
+    } else if (nu > 0) {
+      M.template bottomRightCorner<NU, NU>(nu, nu).noalias() =
+          AB.template rightCols<NU>(nu).transpose().lazyProduct(PAB.template rightCols<NU>(nu));
+    }
+    if (nu > 0) {
+      Mat<NU, NU> L(s.Lr.data(), nu, nu);
+      L = CMat<NU, NU>(s.Rb.data(), nu, nu) + M.template bottomRightCorner<NU, NU>(nu, nu);
+      L.diagonal().array() += reg + rel_reg * L.diagonal().array().abs();
+      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(s.Lr);
+      if (llt.info() != Eigen::Success) return false;
+    }
+    if (first) return true;
+    Mat<NX, NX> P(s.P.data(), nx, nx);
+    P = CMat<NX, NX>(s.Qb.data(), nx, nx) + M.template topLeftCorner<NX, NX>(nx, nx);
+    if (nu > 0) {
+      Mat<NU, NX> K(s.K.data(), nu, nx);
+      Mat<NU, NX> St(s.Sb.data(), nu, nx);
+      St += M.template bottomLeftCorner<NU, NX>(nu, nx);
+      K = St;
+      CMat<NU, NU> L(s.Lr.data(), nu, nu);
+      L.template triangularView<Eigen::Lower>().solveInPlace(K);
+      L.transpose().template triangularView<Eigen::Upper>().solveInPlace(K);
+      K = -K;
+      P.noalias() += St.transpose().lazyProduct(K);
+    }
+    for (int a = 0; a < nx; ++a) {
+      for (int b = a + 1; b < nx; ++b) {
+        const double m = 0.5 * (P(a, b) + P(b, a));
+        P(a, b) = m;
+        P(b, a) = m;
+      }
+    }
+    return P.allFinite();
+  }
+
+  /// pc = P' c̃ + p', re = g̃_u + Bᵀpc, kk = −R̃⁻¹re, and for k ≥ 1 p = g̃_x + Aᵀpc + Kᵀre.
+  static void Backward(Stage& s, const Stage& next, bool first) {
+    const int nx = s.nx, nu = s.nu, nxn = s.nxn, nw = nx + nu;
+    CMat<NXN, NXN> Pn(next.P.data(), nxn, nxn);
+    CMat<NXN, NW> AB(s.AB.data(), nxn, nw);
+    Vec<NXN> pc(s.pc.data(), nxn);
+    pc = CVec<NXN>(next.p.data(), nxn);
+    pc.noalias() += Pn * CVec<NXN>(s.rdyn.data(), nxn);
+    if (nu > 0) {
+      Vec<NU> re(s.re.data(), nu);
+      re = CVec<NU>(s.gu.data(), nu);
+      re.noalias() += AB.template rightCols<NU>(nu).transpose() * pc;
+      Vec<NU> kk(s.kk.data(), nu);
+      kk = -re;
+      CMat<NU, NU> L(s.Lr.data(), nu, nu);
+      L.template triangularView<Eigen::Lower>().solveInPlace(kk);
+      L.transpose().template triangularView<Eigen::Upper>().solveInPlace(kk);
+    }
+    if (!first) {
+      Vec<NX> p(s.p.data(), nx);
+      p = CVec<NX>(s.gx.data(), nx);
+      p.noalias() += AB.template leftCols<NX>(nx).transpose() * pc;
+      if (nu > 0) {
+        p.noalias() += CMat<NU, NX>(s.K.data(), nu, nx).transpose() * CVec<NU>(s.re.data(), nu);
+      }
+    }
+  }
+
+  /// du = K dx + kk, dx' = A dx + B du + c̃, dπ = P' dx' + p'.
+  static void Forward(Stage& s, Stage& next, bool first) {
+    const int nx = s.nx, nu = s.nu, nxn = s.nxn, nw = nx + nu;
+    CMat<NXN, NW> AB(s.AB.data(), nxn, nw);
+    Vec<NX> dx(s.dx.data(), nx);
+    Vec<NU> du(s.du.data(), nu);
+    if (nu > 0) {
+      du = CVec<NU>(s.kk.data(), nu);
+      if (!first) du.noalias() += CMat<NU, NX>(s.K.data(), nu, nx) * dx;
+    }
+    Vec<NXN> dxn(next.dx.data(), nxn);
+    dxn = CVec<NXN>(s.rdyn.data(), nxn);
+    dxn.noalias() += AB.template leftCols<NX>(nx) * dx;
+    if (nu > 0) dxn.noalias() += AB.template rightCols<NU>(nu) * du;
+    Vec<NXN> dpi(s.dpi.data(), nxn);
+    dpi = CVec<NXN>(next.p.data(), nxn);
+    dpi.noalias() += CMat<NXN, NXN>(next.P.data(), nxn, nxn) * dxn;
+  }
+};
+
+// Raw column-major kernels with compile-time sizes: GCC unrolls and vectorises these loops
+// (SSE2 on any x86-64) without the call and packing overhead of Eigen's products, which
+// dominates at these sizes. R×C matrices, leading dimension R.
+template <int R, int C>
+inline void MatVecAdd(const double* __restrict__ a, const double* __restrict__ x,
+                      double* __restrict__ y) {  // y += A x
+  for (int c = 0; c < C; ++c) {
+    const double xc = x[c];
+    const double* col = a + c * R;
+    for (int i = 0; i < R; ++i) y[i] += col[i] * xc;
+  }
+}
+template <int R, int C>
+inline void MatTVecAdd(const double* __restrict__ a, const double* __restrict__ x,
+                       double* __restrict__ y) {  // y += Aᵀ x
+  for (int c = 0; c < C; ++c) {
+    const double* col = a + c * R;
+    double sum = 0.0;
+    for (int i = 0; i < R; ++i) sum += col[i] * x[i];
+    y[c] += sum;
+  }
+}
+template <int R>
+inline double Dot(const double* a, const double* b) {
+  double sum = 0.0;
+  for (int i = 0; i < R; ++i) sum += a[i] * b[i];
+  return sum;
+}
+
+/// `StageKernels` for fixed sizes, written as plain loops. Same contracts; see there.
+/// Per stage: PAB 12·12·16, M (one triangle) 16·17/2·12, Cholesky 4³/6, G = L⁻¹S̃ 4²·12/2,
+/// P = Q̄ + M_xx − GᵀG (one triangle) 12·13/2·4, K = −L⁻ᵀG 4²·12/2 multiply-adds.
+template <int NX, int NU, int NXN>
+struct FixedStageKernels {
+  static constexpr int NW = NX + NU;
+
+  static bool Factor(Stage& s, const Stage& next, bool first, double reg, double rel_reg) {
+    const double* pn = next.P.data();
+    const double* ab = s.AB.data();
+    double* pab = s.PAB.data();
+    double* m = s.M.data();
+    for (int c = 0; c < NW; ++c) {
+      double* out = pab + c * NXN;
+      for (int i = 0; i < NXN; ++i) out[i] = 0.0;
+      MatVecAdd<NXN, NXN>(pn, ab + c * NXN, out);
+    }
+    for (int c = first ? NX : 0; c < NW; ++c) {
+      for (int r = first ? NX : 0; r <= c; ++r) {
+        const double v = Dot<NXN>(ab + r * NXN, pab + c * NXN);
+        m[c * NW + r] = v;
+        m[r * NW + c] = v;
+      }
+    }
+    // R̃ = R̄ + M_uu + regularisation, factored in place: L (lower) in Lr.
+    double* l = s.Lr.data();
+    const double* rb = s.Rb.data();
+    for (int c = 0; c < NU; ++c) {
+      for (int r = 0; r < NU; ++r) l[c * NU + r] = rb[c * NU + r] + m[(NX + c) * NW + NX + r];
+    }
+    for (int i = 0; i < NU; ++i) l[i * NU + i] += reg + rel_reg * std::abs(l[i * NU + i]);
+    for (int j = 0; j < NU; ++j) {
+      double d = l[j * NU + j];
+      for (int k = 0; k < j; ++k) d -= l[k * NU + j] * l[k * NU + j];
+      if (!(d > 0.0) || !std::isfinite(d)) return false;
+      d = std::sqrt(d);
+      l[j * NU + j] = d;
+      for (int i = j + 1; i < NU; ++i) {
+        double v = l[j * NU + i];
+        for (int k = 0; k < j; ++k) v -= l[k * NU + i] * l[k * NU + j];
+        l[j * NU + i] = v / d;
+      }
+    }
+    if (first) return true;
+    // G = L⁻¹ S̃ with S̃ = S̄ + M_ux (stored in K), P = Q̄ + M_xx − GᵀG, K = −L⁻ᵀ G.
+    double* g = s.K.data();
+    const double* sb = s.Sb.data();
+    for (int c = 0; c < NX; ++c) {
+      for (int i = 0; i < NU; ++i) {
+        double v = sb[c * NU + i] + m[c * NW + NX + i];
+        for (int k = 0; k < i; ++k) v -= l[k * NU + i] * g[c * NU + k];
+        g[c * NU + i] = v / l[i * NU + i];
+      }
+    }
+    double* pk = s.P.data();
+    const double* qb = s.Qb.data();
+    bool finite = true;
+    for (int c = 0; c < NX; ++c) {
+      for (int r = 0; r <= c; ++r) {
+        const double v = qb[c * NX + r] + m[c * NW + r] - Dot<NU>(g + r * NU, g + c * NU);
+        pk[c * NX + r] = v;
+        pk[r * NX + c] = v;
+        finite = finite && std::isfinite(v);
+      }
+    }
+    for (int c = 0; c < NX; ++c) {
+      for (int i = NU - 1; i >= 0; --i) {
+        double v = g[c * NU + i];
+        for (int k = i + 1; k < NU; ++k) v -= l[i * NU + k] * g[c * NU + k];
+        g[c * NU + i] = v / l[i * NU + i];
+      }
+      for (int i = 0; i < NU; ++i) g[c * NU + i] = -g[c * NU + i];
+    }
+    return finite;
+  }
+
+  /// kk = −R̃⁻¹ re by the two triangular solves with L.
+  static void SolveR(const double* l, const double* re, double* kk) {
+    for (int i = 0; i < NU; ++i) {
+      double v = re[i];
+      for (int k = 0; k < i; ++k) v -= l[k * NU + i] * kk[k];
+      kk[i] = v / l[i * NU + i];
+    }
+    for (int i = NU - 1; i >= 0; --i) {
+      double v = kk[i];
+      for (int k = i + 1; k < NU; ++k) v -= l[i * NU + k] * kk[k];
+      kk[i] = v / l[i * NU + i];
+    }
+    for (int i = 0; i < NU; ++i) kk[i] = -kk[i];
+  }
+
+  static void Backward(Stage& s, const Stage& next, bool first) {
+    const double* ab = s.AB.data();
+    double* pc = s.pc.data();
+    for (int i = 0; i < NXN; ++i) pc[i] = next.p[i];
+    MatVecAdd<NXN, NXN>(next.P.data(), s.rdyn.data(), pc);
+    double* re = s.re.data();
+    for (int i = 0; i < NU; ++i) re[i] = s.gu[i];
+    MatTVecAdd<NXN, NU>(ab + NX * NXN, pc, re);
+    SolveR(s.Lr.data(), re, s.kk.data());
+    if (!first) {
+      double* p = s.p.data();
+      for (int i = 0; i < NX; ++i) p[i] = s.gx[i];
+      MatTVecAdd<NXN, NX>(ab, pc, p);
+      MatTVecAdd<NU, NX>(s.K.data(), re, p);
+    }
+  }
+
+  static void Forward(Stage& s, Stage& next, bool first) {
+    const double* ab = s.AB.data();
+    double* du = s.du.data();
+    for (int i = 0; i < NU; ++i) du[i] = s.kk[i];
+    if (!first) MatVecAdd<NU, NX>(s.K.data(), s.dx.data(), du);
+    double* dxn = next.dx.data();
+    for (int i = 0; i < NXN; ++i) dxn[i] = s.rdyn[i];
+    MatVecAdd<NXN, NX>(ab, s.dx.data(), dxn);
+    MatVecAdd<NXN, NU>(ab + NX * NXN, du, dxn);
+    double* dpi = s.dpi.data();
+    for (int i = 0; i < NXN; ++i) dpi[i] = next.p[i];
+    MatVecAdd<NXN, NXN>(next.P.data(), dxn, dpi);
+  }
+};
+
+using FactorFn = bool (*)(Stage&, const Stage&, bool, double, double);
+using BackwardFn = void (*)(Stage&, const Stage&, bool);
+using ForwardFn = void (*)(Stage&, Stage&, bool);
+
+/// The kernels for a stage's sizes: specialised for the sizes swarmpc's MPCs use (the 12-state
+/// multirotor with 4 inputs; 6-state point-mass models with 3), dynamic otherwise.
+template <int NX, int NU, int NXN>
+bool Pick(const Stage& s, FactorFn* f, BackwardFn* b, ForwardFn* fw) {
+  if (s.nx != NX || s.nu != NU || s.nxn != NXN) return false;
+  *f = &FixedStageKernels<NX, NU, NXN>::Factor;
+  *b = &FixedStageKernels<NX, NU, NXN>::Backward;
+  *fw = &FixedStageKernels<NX, NU, NXN>::Forward;
+  return true;
+}
+
+void PickKernels(Stage* s) {
+  if (Pick<12, 4, 12>(*s, &s->factor, &s->backward, &s->forward)) return;
+  if (Pick<6, 3, 6>(*s, &s->factor, &s->backward, &s->forward)) return;
+  constexpr int D = Eigen::Dynamic;
+  s->factor = &StageKernels<D, D, D>::Factor;
+  s->backward = &StageKernels<D, D, D>::Backward;
+  s->forward = &StageKernels<D, D, D>::Forward;
+}
+
+/// The structure signature of `qp`: sizes per stage, then per row a code of
+/// (finite lo, finite hi, soft). Computing it allocates only when `out` must grow.
+void ComputeSignature(const OcpQp& qp, std::vector<int>* out) {
+  out->clear();
+  const int n = qp.horizon();
+  out->push_back(n);
+  for (int k = 0; k <= n; ++k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    out->push_back(st.nx());
+    out->push_back(st.nu());
+    out->push_back(st.ng());
+    if (k >= 1) {
+      for (int i = 0; i < st.nx(); ++i) {
+        out->push_back(static_cast<int>(IsFinite(st.x_lo[i])) |
+                       (static_cast<int>(IsFinite(st.x_hi[i])) << 1) |
+                       (static_cast<int>(st.StateBoundSoft(i)) << 2));
+      }
+    }
+    for (int i = 0; i < st.nu(); ++i) {
+      out->push_back(static_cast<int>(IsFinite(st.u_lo[i])) |
+                     (static_cast<int>(IsFinite(st.u_hi[i])) << 1));
+    }
+    for (int i = 0; i < st.ng(); ++i) {
+      out->push_back(static_cast<int>(IsFinite(st.d_lo[i])) |
+                     (static_cast<int>(IsFinite(st.d_hi[i])) << 1) |
+                     (static_cast<int>(st.GeneralSoft(i)) << 2));
+    }
+  }
+}
+
+/// Sizes the workspace for `qp`'s structure (the only place that allocates).
+void Setup(const OcpQp& qp, Workspace* w) {
+  const int n = qp.horizon();
+  w->have_previous = false;
+  w->stages.assign(static_cast<size_t>(n) + 1, Stage{});
+  int rows = 0;
+  for (int k = 0; k <= n; ++k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    s.nx = st.nx();
+    s.nu = st.nu();
+    s.ng = st.ng();
+    s.nxn = k < n ? qp.stages[static_cast<size_t>(k) + 1].nx() : 0;
+    s.row_begin = rows;
+    if (k >= 1) {
+      for (int i = 0; i < s.nx; ++i) {
+        if (IsFinite(st.x_lo[i]) || IsFinite(st.x_hi[i])) s.xrow_index.push_back(i);
+      }
+    }
+    for (int i = 0; i < s.nu; ++i) {
+      if (IsFinite(st.u_lo[i]) || IsFinite(st.u_hi[i])) s.urow_index.push_back(i);
+    }
+    s.n_xrows = static_cast<int>(s.xrow_index.size());
+    s.n_urows = static_cast<int>(s.urow_index.size());
+    rows += s.n_xrows + s.n_urows + s.ng;
+    s.x = VectorXd::Zero(s.nx);
+    s.u = VectorXd::Zero(s.nu);
+    s.pi = VectorXd::Zero(s.nxn);
+    s.dx = VectorXd::Zero(s.nx);
+    s.du = VectorXd::Zero(s.nu);
+    s.dpi = VectorXd::Zero(s.nxn);
+    s.rx = VectorXd::Zero(s.nx);
+    s.ru = VectorXd::Zero(s.nu);
+    s.rdyn = VectorXd::Zero(s.nxn);
+    s.gx = VectorXd::Zero(s.nx);
+    s.gu = VectorXd::Zero(s.nu);
+    s.Qb = MatrixXd::Zero(s.nx, s.nx);
+    s.Sb = MatrixXd::Zero(s.nu, s.nx);
+    s.Rb = MatrixXd::Zero(s.nu, s.nu);
+    s.DC = MatrixXd::Zero(s.ng, s.nx);
+    s.DD = MatrixXd::Zero(s.ng, s.nu);
+    s.AB = MatrixXd::Zero(s.nxn, s.nx + s.nu);
+    s.PAB = MatrixXd::Zero(s.nxn, s.nx + s.nu);
+    s.M = MatrixXd::Zero(s.nx + s.nu, s.nx + s.nu);
+    s.Lr = MatrixXd::Zero(s.nu, s.nu);
+    s.K = MatrixXd::Zero(s.nu, s.nx);
+    s.P = MatrixXd::Zero(s.nx, s.nx);
+    s.dg = VectorXd::Zero(s.ng);
+    s.p = VectorXd::Zero(s.nx);
+    s.kk = VectorXd::Zero(s.nu);
+    s.pc = VectorXd::Zero(s.nxn);
+    s.re = VectorXd::Zero(s.nu);
+    s.tmp_x = VectorXd::Zero(s.nx);
+    s.tmp_u = VectorXd::Zero(s.nu);
+    PickKernels(&s);
+  }
+  w->num_rows = rows;
+  for (VectorXd* vec :
+       {&w->lo,    &w->bound_scale, &w->hi,    &w->rho,   &w->sig,  &w->tl,    &w->tu,
+        &w->zl,    &w->zu,          &w->s,     &w->zs,    &w->v,    &w->rpl,   &w->rpu,
+        &w->rs,    &w->rcl,         &w->rcu,   &w->rcs,   &w->Du,   &w->Dl,    &w->Ds,
+        &w->Einv,  &w->d,           &w->e,     &w->f,     &w->gl,   &w->gu,    &w->gs,
+        &w->dv,    &w->dtl,         &w->dtu,   &w->dzl,   &w->dzu,  &w->ds,    &w->dzs,
+        &w->dtl_a, &w->dtu_a,       &w->dzl_a, &w->dzu_a, &w->ds_a, &w->dzs_a, &w->y}) {
+    *vec = VectorXd::Zero(rows);
+  }
+  w->has_lo.assign(static_cast<size_t>(rows), 0);
+  w->has_hi.assign(static_cast<size_t>(rows), 0);
+  w->soft.assign(static_cast<size_t>(rows), 0);
+}
+
+/// Copies the numbers of `qp` that change between solves into the workspace (bounds, soft
+/// weights, [A B]). O(total rows + Σ nx_{k+1}(nx+nu)).
+void LoadData(const OcpQp& qp, Workspace* w) {
+  const int n = qp.horizon();
+  int pairs = 0;
+  for (int k = 0; k <= n; ++k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    if (k < n) {
+      s.AB.leftCols(s.nx) = st.A;
+      s.AB.rightCols(s.nu) = st.B;
+    }
+    int j = s.row_begin;
+    auto load = [&](double lo, double hi, bool soft, double rho, double sig) {
+      w->has_lo[static_cast<size_t>(j)] = IsFinite(lo);
+      w->has_hi[static_cast<size_t>(j)] = IsFinite(hi);
+      w->lo[j] = IsFinite(lo) ? lo : 0.0;
+      w->hi[j] = IsFinite(hi) ? hi : 0.0;
+      w->bound_scale[j] = std::max(std::abs(w->lo[j]), std::abs(w->hi[j]));
+      const bool active = IsFinite(lo) || IsFinite(hi);
+      w->soft[static_cast<size_t>(j)] = soft && active;
+      w->rho[j] = soft ? rho : 0.0;
+      w->sig[j] = soft ? sig : 0.0;
+      pairs += static_cast<int>(IsFinite(lo)) + static_cast<int>(IsFinite(hi)) +
+               static_cast<int>(soft && active);
+      ++j;
+    };
+    for (int i : s.xrow_index) {
+      const bool soft = st.StateBoundSoft(i);
+      load(st.x_lo[i], st.x_hi[i], soft, soft ? st.x_soft_l2[i] : 0.0,
+           soft ? st.x_soft_l1[i] : 0.0);
+    }
+    for (int i : s.urow_index) load(st.u_lo[i], st.u_hi[i], false, 0.0, 0.0);
+    for (int i = 0; i < s.ng; ++i) {
+      const bool soft = st.GeneralSoft(i);
+      load(st.d_lo[i], st.d_hi[i], soft, soft ? st.d_soft_l2[i] : 0.0,
+           soft ? st.d_soft_l1[i] : 0.0);
+    }
+  }
+  w->num_pairs = pairs;
+}
+
+/// Row values v = a_jᵀ w of stage k into `out` (the rows' segment). O(ng (nx + nu)).
+void RowValues(const OcpQpStage& st, const Stage& s, const VectorXd& x, const VectorXd& u,
+               VectorXd* out) {
+  int j = s.row_begin;
+  for (int i : s.xrow_index) (*out)[j++] = x[i];
+  for (int i : s.urow_index) (*out)[j++] = u[i];
+  if (s.ng > 0) {
+    auto seg = out->segment(j, s.ng);
+    seg.noalias() = st.C * x;
+    if (s.nu > 0) seg.noalias() += st.D * u;
+  }
+}
+
+/// Adds Σ_j a_j y_j over stage k's rows to (gx, gu). O(ng (nx + nu)).
+void AddRowTranspose(const OcpQpStage& st, const Stage& s, const VectorXd& y, bool with_x,
+                     VectorXd* gx, VectorXd* gu) {
+  int j = s.row_begin;
+  for (int i : s.xrow_index) (*gx)[i] += y[j++];
+  for (int i : s.urow_index) (*gu)[i] += y[j++];
+  if (s.ng > 0) {
+    const auto seg = y.segment(j, s.ng);
+    if (with_x) gx->noalias() += st.C.transpose() * seg;
+    if (s.nu > 0) gu->noalias() += st.D.transpose() * seg;
+  }
+}
+
+double InfNorm(const VectorXd& v) { return v.size() > 0 ? v.lpNorm<Eigen::Infinity>() : 0.0; }
+
+/// Residuals and scales of the current iterate. O(Σ (nx+nu)² + rows).
+void ComputeResiduals(const OcpQp& qp, Workspace* w) {
+  const int n = qp.horizon();
+  double pres = 0, dres = 0, pscale = 0, dscale = 0, cscale = 0;
+  // Row values and dynamics residuals.
+  for (int k = 0; k <= n; ++k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    RowValues(st, s, s.x, s.u, &w->v);
+    if (k < n) {
+      const Stage& next = w->stages[static_cast<size_t>(k) + 1];
+      s.rdyn.noalias() = s.AB.leftCols(s.nx) * s.x;
+      s.rdyn.noalias() += s.AB.rightCols(s.nu) * s.u;
+      s.rdyn += st.c - next.x;
+      pres = std::max(pres, InfNorm(s.rdyn));
+      pscale = std::max(pscale, InfNorm(st.c));
+    }
+    pscale = std::max({pscale, InfNorm(s.x), InfNorm(s.u)});
+  }
+  // Row residuals and complementarity. A row's residual v − s − hi + t is computed from
+  // numbers of the size of its bound (t ≈ hi − v): it is measured against max(scale, |bound|),
+  // or a far bound (a 1e6 m flight volume) would keep it above any tolerance by rounding alone.
+  if (w->num_rows > 0) pscale = std::max(pscale, InfNorm(w->v));
+  const double ps = std::max(1.0, pscale);
+  double gap = 0, sum = 0, zmax = 0;
+  for (int j = 0; j < w->num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    const double sj = w->soft[js] ? w->s[j] : 0.0;
+    const double row_factor = ps / std::max(ps, w->bound_scale[j]);
+    if (w->has_hi[js]) {
+      w->rpu[j] = w->v[j] - sj - w->hi[j] + w->tu[j];
+      pres = std::max(pres, std::abs(w->rpu[j]) * row_factor);
+      const double c = w->tu[j] * w->zu[j];
+      gap = std::max(gap, c);
+      sum += c;
+      zmax = std::max(zmax, w->zu[j]);
+    } else {
+      w->rpu[j] = 0.0;
+    }
+    if (w->has_lo[js]) {
+      w->rpl[j] = w->lo[j] - w->v[j] - sj + w->tl[j];
+      pres = std::max(pres, std::abs(w->rpl[j]) * row_factor);
+      const double c = w->tl[j] * w->zl[j];
+      gap = std::max(gap, c);
+      sum += c;
+      zmax = std::max(zmax, w->zl[j]);
+    } else {
+      w->rpl[j] = 0.0;
+    }
+    if (w->soft[js]) {
+      const double penalty = w->rho[j] * w->s[j] + w->sig[j];
+      w->rs[j] = penalty - w->zu[j] - w->zl[j] - w->zs[j];
+      dres = std::max(dres, std::abs(w->rs[j]));
+      dscale = std::max(dscale, penalty);
+      const double c = w->s[j] * w->zs[j];
+      gap = std::max(gap, c);
+      sum += c;
+    } else {
+      w->rs[j] = 0.0;
+    }
+    w->y[j] = w->zu[j] - w->zl[j];
+    // The dual scale counts the row's net multiplier (an equality row has both z large).
+    dscale = std::max(dscale, std::abs(w->y[j]));
+  }
+  // Stationarity: ∇f + dynamics multipliers + row multipliers.
+  for (int k = 0; k <= n; ++k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    if (k >= 1) {
+      s.rx.noalias() = st.Q * s.x;
+      if (s.nu > 0) s.rx.noalias() += st.S.transpose() * s.u;
+      s.rx += st.q;
+      cscale = std::max(cscale, InfNorm(s.rx));
+      s.rx -= w->stages[static_cast<size_t>(k) - 1].pi;
+      if (k < n) s.rx.noalias() += s.AB.leftCols(s.nx).transpose() * s.pi;
+    }
+    if (s.nu > 0) {
+      s.ru.noalias() = st.R * s.u;
+      s.ru.noalias() += st.S * s.x;
+      s.ru += st.r;
+      cscale = std::max(cscale, InfNorm(s.ru));
+      s.ru.noalias() += s.AB.rightCols(s.nu).transpose() * s.pi;
+    }
+    AddRowTranspose(st, s, w->y, k >= 1, &s.rx, &s.ru);
+    if (k >= 1) dres = std::max(dres, InfNorm(s.rx));
+    dres = std::max(dres, InfNorm(s.ru));
+    dscale = std::max(dscale, InfNorm(s.pi));
+  }
+  w->primal_res = pres;
+  w->dual_res = dres;
+  w->gap_max = gap;
+  w->mu = w->num_pairs > 0 ? sum / w->num_pairs : 0.0;
+  w->primal_scale = std::max(1.0, pscale);
+  w->cost_scale = std::max(1.0, cscale);
+  w->dual_scale = std::max({1.0, dscale, cscale});
+  w->z_max = zmax;
+}
+
+/// The rows' barrier diagonals (depend on the iterate only). O(rows).
+void ComputeRowDiagonals(Workspace* w) {
+  for (int j = 0; j < w->num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    const double du = w->has_hi[js] ? w->zu[j] / w->tu[j] : 0.0;
+    const double dl = w->has_lo[js] ? w->zl[j] / w->tl[j] : 0.0;
+    w->Du[j] = du;
+    w->Dl[j] = dl;
+    if (w->soft[js]) {
+      const double ds = w->zs[j] / w->s[j];
+      w->Ds[j] = ds;
+      const double einv = 1.0 / (w->rho[j] + du + dl + ds);
+      w->Einv[j] = einv;
+      w->d[j] = du + dl - (du - dl) * (du - dl) * einv;
+    } else {
+      w->d[j] = du + dl;
+    }
+  }
+}
+
+/// Riccati factorisation of the Newton system's LQ problem. Per stage k < N:
+///   PAB = P_{k+1}[A B]            nx'·nx'·(nx+nu) multiply-adds
+///   M = [A B]ᵀ PAB                (nx+nu)²·nx'
+///   R̃ = R̄ + M_uu = L Lᵀ           nu³/6
+///   K = −R̃⁻¹ S̃                    nu²·nx
+///   P_k = Q̄ + M_xx + S̃ᵀ K         nx²·nu
+/// plus the row terms Cᵀ diag(d) C etc. (ng (nx+nu)²). Stage 0 needs only R̃₀ (x_0 is fixed).
+/// Returns false when a stage's R̃ is not positive definite.
+bool Factorize(const OcpQp& qp, double reg, double rel_reg, Workspace* w) {
+  const int n = qp.horizon();
+  for (int k = n; k >= 0; --k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    // Barrier-augmented Hessian blocks of this stage.
+    int j = s.row_begin;
+    if (k >= 1) {
+      s.Qb = st.Q;
+      for (int i : s.xrow_index) s.Qb(i, i) += w->d[j++];
+    }
+    s.Rb = st.R;
+    for (int i : s.urow_index) s.Rb(i, i) += w->d[j++];
+    if (s.nu > 0 && k >= 1) s.Sb = st.S;
+    if (s.ng > 0) {
+      s.dg = w->d.segment(j, s.ng);
+      if (k >= 1) {
+        s.DC.noalias() = s.dg.asDiagonal() * st.C;
+        s.Qb.noalias() += st.C.transpose() * s.DC;
+        if (s.nu > 0) s.Sb.noalias() += st.D.transpose() * s.DC;
+      }
+      if (s.nu > 0) {
+        s.DD.noalias() = s.dg.asDiagonal() * st.D;
+        s.Rb.noalias() += st.D.transpose() * s.DD;
+      }
+    }
+    if (k == n) {
+      s.P = s.Qb;
+      if (!s.P.allFinite()) return false;
+      continue;
+    }
+    if (!s.factor(s, w->stages[static_cast<size_t>(k) + 1], k == 0, reg, rel_reg)) return false;
+  }
+  return true;
+}
+
+/// Right-hand side of the rows for complementarity targets (rcl, rcu, rcs) already set, then the
+/// Newton step: backward vector sweep, forward sweep, row steps. O(Σ (nx+nu)² + rows).
+void SolveNewton(const OcpQp& qp, Workspace* w) {
+  const int n = qp.horizon();
+  // Row elimination: g = (z r_p − r_c)/t, f, e.
+  for (int j = 0; j < w->num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    const double gu = w->has_hi[js] ? (w->zu[j] * w->rpu[j] - w->rcu[j]) / w->tu[j] : 0.0;
+    const double gl = w->has_lo[js] ? (w->zl[j] * w->rpl[j] - w->rcl[j]) / w->tl[j] : 0.0;
+    w->gu[j] = gu;
+    w->gl[j] = gl;
+    if (w->soft[js]) {
+      const double gs = -w->rcs[j] / w->s[j];
+      w->gs[j] = gs;
+      const double f = -w->rs[j] + gu + gl + gs;
+      w->f[j] = f;
+      w->e[j] = gu - gl - (w->Du[j] - w->Dl[j]) * f * w->Einv[j];
+    } else {
+      w->e[j] = gu - gl;
+    }
+  }
+  // g̃ = r_w + Σ a e per stage.
+  for (int k = 0; k <= n; ++k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    if (k >= 1) s.gx = s.rx;
+    s.gu = s.ru;
+    AddRowTranspose(st, s, w->e, k >= 1, &s.gx, &s.gu);
+  }
+  // Backward vector sweep: p_N = g̃_x,N; p_k = g̃_x + Aᵀ(P c̃ + p) + Kᵀ re; kk = −R̃⁻¹ re.
+  Stage& last = w->stages[static_cast<size_t>(n)];
+  last.p = last.gx;
+  for (int k = n - 1; k >= 0; --k) {
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    s.backward(s, w->stages[static_cast<size_t>(k) + 1], k == 0);
+  }
+  // Forward sweep.
+  w->stages[0].dx.setZero();
+  for (int k = 0; k < n; ++k) {
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    s.forward(s, w->stages[static_cast<size_t>(k) + 1], k == 0);
+  }
+  // Row steps.
+  for (int k = 0; k <= n; ++k) {
+    const Stage& s = w->stages[static_cast<size_t>(k)];
+    RowValues(qp.stages[static_cast<size_t>(k)], s, s.dx, s.du, &w->dv);
+  }
+  for (int j = 0; j < w->num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    const double dv = w->dv[j];
+    double ds = 0.0;
+    if (w->soft[js]) {
+      ds = (w->f[j] + (w->Du[j] - w->Dl[j]) * dv) * w->Einv[j];
+      w->ds[j] = ds;
+      w->dzs[j] = w->gs[j] - w->Ds[j] * ds;
+    }
+    if (w->has_hi[js]) {
+      w->dtu[j] = -w->rpu[j] - dv + ds;
+      w->dzu[j] = w->gu[j] + w->Du[j] * (dv - ds);
+    }
+    if (w->has_lo[js]) {
+      w->dtl[j] = -w->rpl[j] + dv + ds;
+      w->dzl[j] = w->gl[j] - w->Dl[j] * (dv + ds);
+    }
+  }
+}
+
+/// Largest α keeping every slack and multiplier non-negative (+inf when none limits). O(rows).
+double MaxStep(const Workspace& w) {
+  double alpha = std::numeric_limits<double>::infinity();
+  auto limit = [&alpha](double value, double step) {
+    if (step < 0.0) alpha = std::min(alpha, -value / step);
+  };
+  for (int j = 0; j < w.num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    if (w.has_hi[js]) {
+      limit(w.tu[j], w.dtu[j]);
+      limit(w.zu[j], w.dzu[j]);
+    }
+    if (w.has_lo[js]) {
+      limit(w.tl[j], w.dtl[j]);
+      limit(w.zl[j], w.dzl[j]);
+    }
+    if (w.soft[js]) {
+      limit(w.s[j], w.ds[j]);
+      limit(w.zs[j], w.dzs[j]);
+    }
+  }
+  return alpha;
+}
+
+/// Mean complementarity after a step of length α along the current direction. O(rows).
+double MuAfterStep(const Workspace& w, double alpha) {
+  if (w.num_pairs == 0) return 0.0;
+  double sum = 0.0;
+  for (int j = 0; j < w.num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    if (w.has_hi[js]) sum += (w.tu[j] + alpha * w.dtu[j]) * (w.zu[j] + alpha * w.dzu[j]);
+    if (w.has_lo[js]) sum += (w.tl[j] + alpha * w.dtl[j]) * (w.zl[j] + alpha * w.dzl[j]);
+    if (w.soft[js]) sum += (w.s[j] + alpha * w.ds[j]) * (w.zs[j] + alpha * w.dzs[j]);
+  }
+  return sum / w.num_pairs;
+}
+
+/// Farkas test for primal infeasibility on the current multipliers: with y = the hard rows'
+/// multipliers and the dynamics multipliers π, scaled to ‖·‖∞ = 1, the combination of the
+/// constraints must have (almost) zero gradient in (x, u) and a positive constant term
+/// (then no (x, u) can satisfy the hard constraints). O(Σ (nx+nu)² + rows).
+bool ProvesInfeasible(const OcpQp& qp, Workspace* w) {
+  const int n = qp.horizon();
+  double scale = 0.0;
+  for (int j = 0; j < w->num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    w->y[j] = w->soft[js] ? 0.0 : w->zu[j] - w->zl[j];
+    scale = std::max(scale, std::abs(w->y[j]));
+  }
+  for (int k = 0; k < n; ++k)
+    scale = std::max(scale, InfNorm(w->stages[static_cast<size_t>(k)].pi));
+  if (!(scale > 0.0) || !std::isfinite(scale)) return false;
+  const double inv = 1.0 / scale;
+  double grad = 0.0, constant = 0.0, magnitude = 0.0;
+  for (int k = 0; k <= n; ++k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    s.tmp_x.setZero();
+    s.tmp_u.setZero();
+    if (k >= 1) s.tmp_x -= w->stages[static_cast<size_t>(k) - 1].pi * inv;
+    if (k < n) {
+      s.tmp_x.noalias() += s.AB.leftCols(s.nx).transpose() * s.pi * inv;
+      if (s.nu > 0) s.tmp_u.noalias() += s.AB.rightCols(s.nu).transpose() * s.pi * inv;
+      constant += inv * s.pi.dot(st.c);
+      magnitude += std::abs(inv * s.pi.dot(st.c));
+    }
+    // Rows: Σ z_u (v − hi) + z_l (lo − v).
+    int j = s.row_begin;
+    const int end = j + s.n_xrows + s.n_urows + s.ng;
+    for (int r = j; r < end; ++r) {
+      const size_t rs = static_cast<size_t>(r);
+      if (w->soft[rs]) continue;
+      if (w->has_hi[rs]) {
+        constant -= inv * w->zu[r] * w->hi[r];
+        magnitude += std::abs(inv * w->zu[r] * w->hi[r]);
+      }
+      if (w->has_lo[rs]) {
+        constant += inv * w->zl[r] * w->lo[r];
+        magnitude += std::abs(inv * w->zl[r] * w->lo[r]);
+      }
+    }
+    w->y.segment(j, end - j) *= inv;
+    AddRowTranspose(st, s, w->y, true, &s.tmp_x, &s.tmp_u);
+    w->y.segment(j, end - j) *= scale;
+    if (k == 0) {
+      // x_0 is fixed: its terms are constants.
+      const double c0 = s.tmp_x.dot(qp.x0);
+      constant += c0;
+      magnitude += std::abs(c0);
+    } else {
+      grad = std::max(grad, InfNorm(s.tmp_x));
+    }
+    grad = std::max(grad, InfNorm(s.tmp_u));
+  }
+  return grad < 1e-6 && constant > 1e-6 * std::max(1.0, magnitude);
+}
+
+/// Objective of the iterate as `OcpQp::Objective` defines it (slack of a soft row = its
+/// violation by the current x, u). O(Σ (nx+nu)²).
+double Objective(const OcpQp& qp, Workspace* w) {
+  const int n = qp.horizon();
+  double obj = 0.0;
+  for (int k = 0; k <= n; ++k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    Stage& s = w->stages[static_cast<size_t>(k)];
+    s.tmp_x.noalias() = st.Q * s.x;
+    obj += 0.5 * s.x.dot(s.tmp_x) + st.q.dot(s.x);
+    if (s.nu > 0) {
+      s.tmp_u.noalias() = st.R * s.u;
+      obj += 0.5 * s.u.dot(s.tmp_u) + st.r.dot(s.u);
+      s.tmp_u.noalias() = st.S * s.x;
+      obj += s.u.dot(s.tmp_u);
+    }
+    RowValues(st, s, s.x, s.u, &w->v);
+  }
+  for (int j = 0; j < w->num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    if (!w->soft[js]) continue;
+    double viol = 0.0;
+    if (w->has_hi[js]) viol = std::max(viol, w->v[j] - w->hi[j]);
+    if (w->has_lo[js]) viol = std::max(viol, w->lo[j] - w->v[j]);
+    obj += 0.5 * w->rho[j] * viol * viol + w->sig[j] * viol;
+  }
+  return obj;
+}
+
+/// Makes `sol`'s vectors the right sizes (allocates only when they are not).
+void ShapeSolution(const Workspace& w, OcpQpSolution* sol) {
+  const size_t n1 = w.stages.size();
+  auto shape = [](std::vector<VectorXd>* list, size_t count, auto size_of) {
+    if (list->size() != count) list->resize(count);
+    for (size_t k = 0; k < count; ++k) {
+      const int size = size_of(k);
+      if ((*list)[k].size() != size) (*list)[k].resize(size);
+    }
+  };
+  shape(&sol->x, n1, [&](size_t k) { return w.stages[k].nx; });
+  shape(&sol->u, n1 - 1, [&](size_t k) { return w.stages[k].nu; });
+  shape(&sol->pi, n1 - 1, [&](size_t k) { return w.stages[k].nxn; });
+  shape(&sol->lam_x, n1, [&](size_t k) { return w.stages[k].nx; });
+  shape(&sol->lam_u, n1 - 1, [&](size_t k) { return w.stages[k].nu; });
+  shape(&sol->lam_g, n1, [&](size_t k) { return w.stages[k].ng; });
+  shape(&sol->slack_x, n1, [&](size_t k) { return w.stages[k].nx; });
+  shape(&sol->slack_g, n1, [&](size_t k) { return w.stages[k].ng; });
+}
+
+bool Matches(const std::vector<VectorXd>& list, const Workspace& w, int count,
+             int (*size_of)(const Stage&)) {
+  if (static_cast<int>(list.size()) != count) return false;
+  for (int k = 0; k < count; ++k) {
+    if (list[static_cast<size_t>(k)].size() != size_of(w.stages[static_cast<size_t>(k)])) {
+      return false;
+    }
+    if (!list[static_cast<size_t>(k)].allFinite()) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+RiccatiQpSolver::RiccatiQpSolver(const RiccatiQpSolverSettings& settings)
+    : settings_(settings), ws_(std::make_unique<Workspace>()) {}
+
+RiccatiQpSolver::~RiccatiQpSolver() = default;
+
+QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options,
+                                 OcpQpSolution* solution) {
+  const Clock::time_point start = Clock::now();
+  QpSummary summary;
+  auto finish = [&](QpStatus status, const char* message) {
+    summary.status = status;
+    if (message != nullptr) summary.message = message;
+    summary.solve_time_s = Seconds(start);
+    return summary;
+  };
+  if (solution == nullptr) return finish(QpStatus::kNumericalError, "solution is null");
+  {
+    std::string error;
+    if (!options.IsValid(&error)) {
+      summary.message = error;
+      return finish(QpStatus::kNumericalError, nullptr);
+    }
+    if (!qp.IsValid(&error)) {
+      summary.message = "invalid problem: " + error;
+      return finish(QpStatus::kNumericalError, nullptr);
+    }
+  }
+  Workspace& w = *ws_;
+  // Structure: rebuild the workspace only when sizes or bound patterns change.
+  ComputeSignature(qp, &w.new_signature);
+  if (w.new_signature != w.signature) {
+    Setup(qp, &w);
+    w.signature = w.new_signature;
+  }
+  LoadData(qp, &w);
+  const int n = qp.horizon();
+
+  // Rows without decision variables (stage 0 when it has no inputs) are constants: a violated
+  // hard one makes the problem infeasible before any iteration.
+  if (w.stages[0].nu == 0) {
+    const Stage& s0 = w.stages[0];
+    RowValues(qp.stages[0], s0, qp.x0, s0.u, &w.v);
+    double violation = 0.0;
+    for (int j = s0.row_begin; j < s0.row_begin + s0.n_xrows + s0.n_urows + s0.ng; ++j) {
+      const size_t js = static_cast<size_t>(j);
+      if (w.soft[js]) continue;
+      const double scale = std::max(1.0, std::abs(w.v[j]));
+      if (w.has_hi[js] && w.v[j] - w.hi[j] > options.tolerance * scale) {
+        violation = std::max(violation, w.v[j] - w.hi[j]);
+      }
+      if (w.has_lo[js] && w.lo[j] - w.v[j] > options.tolerance * scale) {
+        violation = std::max(violation, w.lo[j] - w.v[j]);
+      }
+    }
+    if (violation > 0.0) {
+      summary.primal_residual = violation;
+      ShapeSolution(w, solution);
+      solution->x[0] = qp.x0;
+      return finish(QpStatus::kInfeasible, "a hard row of stage 0 (no inputs) is violated by x0");
+    }
+  }
+
+  // Starting point: the given solution, else (warm) this solver's previous iterate, else cold.
+  enum class Start { kCold, kGiven, kPrevious };
+  Start mode = Start::kCold;
+  if (options.warm_start) {
+    if (Matches(solution->x, w, n + 1, [](const Stage& s) { return s.nx; }) &&
+        Matches(solution->u, w, n, [](const Stage& s) { return s.nu; })) {
+      mode = Start::kGiven;
+    } else if (w.have_previous) {
+      mode = Start::kPrevious;
+    }
+  }
+  const bool given = mode == Start::kGiven;
+  w.stages[0].x = qp.x0;
+  for (int k = 0; k <= n && mode != Start::kPrevious; ++k) {
+    Stage& s = w.stages[static_cast<size_t>(k)];
+    if (given) {
+      if (k >= 1) s.x = solution->x[static_cast<size_t>(k)];
+      if (k < n) s.u = solution->u[static_cast<size_t>(k)];
+    } else {
+      if (k < n) s.u.setZero();
+      if (k >= 1) {  // rollout of x0 with u = 0 (dynamics feasible from the start)
+        const Stage& prev = w.stages[static_cast<size_t>(k) - 1];
+        s.x.noalias() = prev.AB.leftCols(prev.nx) * prev.x;
+        s.x += qp.stages[static_cast<size_t>(k) - 1].c;
+        if (!s.x.allFinite() || InfNorm(s.x) > 1e6) s.x.setZero();
+      }
+    }
+  }
+  const bool warm_pi = given && Matches(solution->pi, w, n, [](const Stage& s) { return s.nxn; });
+  const bool warm_lx =
+      given && Matches(solution->lam_x, w, n + 1, [](const Stage& s) { return s.nx; });
+  const bool warm_lu = given && Matches(solution->lam_u, w, n, [](const Stage& s) { return s.nu; });
+  const bool warm_lg =
+      given && Matches(solution->lam_g, w, n + 1, [](const Stage& s) { return s.ng; });
+  const bool warm_sx =
+      given && Matches(solution->slack_x, w, n + 1, [](const Stage& s) { return s.nx; });
+  const bool warm_sg =
+      given && Matches(solution->slack_g, w, n + 1, [](const Stage& s) { return s.ng; });
+  for (int k = 0; k < n && mode != Start::kPrevious; ++k) {
+    Stage& s = w.stages[static_cast<size_t>(k)];
+    if (warm_pi) {
+      s.pi = solution->pi[static_cast<size_t>(k)];
+    } else {
+      s.pi.setZero();
+    }
+  }
+  const bool warm = mode != Start::kCold;
+  for (int k = 0; k <= n; ++k) {
+    const Stage& s = w.stages[static_cast<size_t>(k)];
+    RowValues(qp.stages[static_cast<size_t>(k)], s, s.x, s.u, &w.v);
+    int j = s.row_begin;
+    const size_t ks = static_cast<size_t>(k);
+    auto init_row = [&](double lambda, bool have_lambda, double slack, bool have_slack) {
+      const size_t js = static_cast<size_t>(j);
+      if (mode == Start::kPrevious) {
+        lambda = w.zu[j] - w.zl[j];
+        slack = w.s[j];
+        have_lambda = have_slack = true;
+      }
+      // Slacks at least t_min inside; multipliers centred at μ0 (z = μ0/t) unless the warm
+      // start gives a larger one. Cold: μ0 = t_min = cold_init; warm: μ0 = warm_mu, t_min =
+      // warm_push, so the previous active set starts close to the central path.
+      const double t_min = warm ? settings_.warm_push : settings_.cold_init;
+      const double mu0 = warm ? settings_.warm_mu : settings_.cold_init;
+      double viol = 0.0;
+      if (w.has_hi[js]) viol = std::max(viol, w.v[j] - w.hi[j]);
+      if (w.has_lo[js]) viol = std::max(viol, w.lo[j] - w.v[j]);
+      const double zu0 = have_lambda ? std::max(lambda, 0.0) : 0.0;
+      const double zl0 = have_lambda ? std::max(-lambda, 0.0) : 0.0;
+      double sj = 0.0, zsj = 0.0;
+      if (w.soft[js]) {
+        // z_s from the slack's stationarity ρ s + σ = z_u + z_l + z_s; s centred against it.
+        const double s_prev = std::max(viol, have_slack ? slack : 0.0);
+        zsj = std::max(w.rho[j] * s_prev + w.sig[j] - zu0 - zl0, mu0);
+        sj = warm ? std::max(s_prev, mu0 / zsj) : std::max(s_prev, t_min);
+        zsj = warm ? std::max(zsj, mu0 / sj) : settings_.cold_init;
+      }
+      w.s[j] = sj;
+      w.zs[j] = zsj;
+      if (w.has_hi[js]) {
+        w.tu[j] = std::max(w.hi[j] + sj - w.v[j], t_min);
+        w.zu[j] = std::max(zu0, mu0 / w.tu[j]);
+      } else {
+        w.tu[j] = 1.0;
+        w.zu[j] = 0.0;
+      }
+      if (w.has_lo[js]) {
+        w.tl[j] = std::max(w.v[j] - w.lo[j] + sj, t_min);
+        w.zl[j] = std::max(zl0, mu0 / w.tl[j]);
+      } else {
+        w.tl[j] = 1.0;
+        w.zl[j] = 0.0;
+      }
+      ++j;
+    };
+    for (int i : s.xrow_index) {
+      init_row(warm_lx ? solution->lam_x[ks][i] : 0.0, warm_lx,
+               warm_sx ? solution->slack_x[ks][i] : 0.0, warm_sx);
+    }
+    for (int i : s.urow_index)
+      init_row(warm_lu ? solution->lam_u[ks][i] : 0.0, warm_lu, 0.0, false);
+    for (int i = 0; i < s.ng; ++i) {
+      init_row(warm_lg ? solution->lam_g[ks][i] : 0.0, warm_lg,
+               warm_sg ? solution->slack_g[ks][i] : 0.0, warm_sg);
+    }
+  }
+
+  // No decision variables at all (N = 0): the rows are constants; soft ones take their
+  // violation as slack and the matching multiplier.
+  if (n == 0) {
+    w.primal_res = w.dual_res = w.gap_max = 0.0;
+    for (int j = 0; j < w.num_rows; ++j) {
+      const size_t js = static_cast<size_t>(j);
+      w.zu[j] = w.zl[j] = 0.0;
+      w.s[j] = 0.0;
+      if (!w.soft[js]) continue;
+      const double over = w.has_hi[js] ? w.v[j] - w.hi[j] : 0.0;
+      const double under = w.has_lo[js] ? w.lo[j] - w.v[j] : 0.0;
+      if (over > 0.0) {
+        w.s[j] = over;
+        w.zu[j] = w.rho[j] * over + w.sig[j];
+      } else if (under > 0.0) {
+        w.s[j] = under;
+        w.zl[j] = w.rho[j] * under + w.sig[j];
+      }
+    }
+  }
+
+  // Interior-point iterations.
+  QpStatus status = QpStatus::kMaxIterations;
+  const char* message = nullptr;
+  const double tol = options.tolerance;
+  int iter = 0;
+  for (;; ++iter) {
+    if (n == 0) {
+      status = QpStatus::kSolved;
+      break;
+    }
+    ComputeResiduals(qp, &w);
+    if (!std::isfinite(w.primal_res) || !std::isfinite(w.dual_res) || !std::isfinite(w.gap_max)) {
+      status = QpStatus::kNumericalError;
+      message = "non-finite iterate";
+      break;
+    }
+    const double ps = w.primal_scale, ds = w.dual_scale;
+#ifdef SWARMPC_RICCATI_TRACE
+    std::fprintf(stderr, "it %2d pres %.2e/%.1e dres %.2e/%.1e gap %.2e/%.1e mu %.2e\n", iter,
+                 w.primal_res, 0.5 * tol * ps, w.dual_res, 0.5 * tol * ds, w.gap_max,
+                 0.1 * tol * ps * ds, w.mu);
+#endif
+    // A margin below `tolerance` so that the referee's measure (OcpQpKkt::MaxRelative, whose
+    // scales differ slightly from these) is below it too.
+    if (w.primal_res <= 0.5 * tol * ps && w.dual_res <= 0.5 * tol * ds &&
+        w.gap_max <= 0.1 * tol * ps * ds) {
+      status = QpStatus::kSolved;
+      break;
+    }
+    if (iter >= options.max_iterations) {
+      status = QpStatus::kMaxIterations;
+      break;
+    }
+    if (options.time_budget_s > 0 && Seconds(start) > options.time_budget_s) {
+      status = QpStatus::kTimeBudgetExceeded;
+      break;
+    }
+    // Diverging multipliers with a stalled primal residual: check for a Farkas certificate.
+    if (iter >= 5 && w.primal_res > tol * ps && w.z_max > 1e6 * w.cost_scale &&
+        ProvesInfeasible(qp, &w)) {
+      status = QpStatus::kInfeasible;
+      message = "hard constraints are inconsistent (Farkas certificate)";
+      break;
+    }
+    ComputeRowDiagonals(&w);
+    // Retry with stronger regularisation before giving up (a regularised Newton step is still
+    // a good direction; the iteration corrects the rest).
+    bool factored = Factorize(qp, settings_.regularization, 0.0, &w);
+    for (double rel = 1e-14; !factored && rel <= 1e-8; rel *= 1e3) {
+      factored = Factorize(qp, settings_.regularization, rel, &w);
+    }
+    if (!factored) {
+      status = QpStatus::kNumericalError;
+      message = "Riccati factorisation failed (R + Bᵀ P B not positive definite)";
+      break;
+    }
+    // Predictor (affine scaling): complementarity target 0.
+    for (int j = 0; j < w.num_rows; ++j) {
+      w.rcu[j] = w.tu[j] * w.zu[j];
+      w.rcl[j] = w.tl[j] * w.zl[j];
+      w.rcs[j] = w.s[j] * w.zs[j];
+    }
+    SolveNewton(qp, &w);
+    const double alpha_aff = std::min(1.0, MaxStep(w));
+    const double mu_aff = MuAfterStep(w, alpha_aff);
+    const double sigma = w.mu > 0 ? std::pow(std::clamp(mu_aff / w.mu, 0.0, 1.0), 3) : 0.0;
+    // Corrector with centring σμ and the second-order term Δt_aff Δz_aff. The target never
+    // drops far below the complementarity the stopping test needs: products driven to ~0
+    // before stationarity has converged leave barrier terms of 1e20 and more, and the Newton
+    // steps lose the accuracy to finish (the iteration stalls).
+    const double target = std::max(sigma * w.mu, 1e-3 * tol * ps * ds);
+    for (int j = 0; j < w.num_rows; ++j) {
+      const size_t js = static_cast<size_t>(j);
+      w.rcu[j] = w.has_hi[js] ? w.tu[j] * w.zu[j] + w.dtu[j] * w.dzu[j] - target : 0.0;
+      w.rcl[j] = w.has_lo[js] ? w.tl[j] * w.zl[j] + w.dtl[j] * w.dzl[j] - target : 0.0;
+      w.rcs[j] = w.soft[js] ? w.s[j] * w.zs[j] + w.ds[j] * w.dzs[j] - target : 0.0;
+    }
+    SolveNewton(qp, &w);
+    const double alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
+    // Update.
+    for (int k = 0; k <= n; ++k) {
+      Stage& s = w.stages[static_cast<size_t>(k)];
+      if (k >= 1) s.x += alpha * s.dx;
+      if (k < n) {
+        s.u += alpha * s.du;
+        s.pi += alpha * s.dpi;
+      }
+    }
+    for (int j = 0; j < w.num_rows; ++j) {
+      const size_t js = static_cast<size_t>(j);
+      if (w.has_hi[js]) {
+        w.tu[j] += alpha * w.dtu[j];
+        w.zu[j] += alpha * w.dzu[j];
+      }
+      if (w.has_lo[js]) {
+        w.tl[j] += alpha * w.dtl[j];
+        w.zl[j] += alpha * w.dzl[j];
+      }
+      if (w.soft[js]) {
+        w.s[j] += alpha * w.ds[j];
+        w.zs[j] += alpha * w.dzs[j];
+      }
+    }
+  }
+
+  // Result.
+  ShapeSolution(w, solution);
+  for (int k = 0; k <= n; ++k) {
+    const Stage& s = w.stages[static_cast<size_t>(k)];
+    const size_t ks = static_cast<size_t>(k);
+    solution->x[ks] = s.x;
+    solution->lam_x[ks].setZero();
+    solution->slack_x[ks].setZero();
+    solution->lam_g[ks].setZero();
+    solution->slack_g[ks].setZero();
+    if (k < n) {
+      solution->u[ks] = s.u;
+      solution->pi[ks] = s.pi;
+      solution->lam_u[ks].setZero();
+    }
+    int j = s.row_begin;
+    for (int i : s.xrow_index) {
+      solution->lam_x[ks][i] = w.zu[j] - w.zl[j];
+      solution->slack_x[ks][i] = w.soft[static_cast<size_t>(j)] ? w.s[j] : 0.0;
+      ++j;
+    }
+    for (int i : s.urow_index) {
+      solution->lam_u[ks][i] = w.zu[j] - w.zl[j];
+      ++j;
+    }
+    for (int i = 0; i < s.ng; ++i) {
+      solution->lam_g[ks][i] = w.zu[j] - w.zl[j];
+      solution->slack_g[ks][i] = w.soft[static_cast<size_t>(j)] ? w.s[j] : 0.0;
+      ++j;
+    }
+  }
+  solution->objective = Objective(qp, &w);
+  w.have_previous = true;
+  summary.iterations = iter;
+  summary.primal_residual = w.primal_res;
+  summary.dual_residual = w.dual_res;
+  summary.duality_gap = w.gap_max;
+  summary.objective = solution->objective;
+  return finish(status, message);
+}
+
+double RiccatiFlopsPerIteration(const OcpQp& qp) {
+  const int n = qp.horizon();
+  double flops = 0.0;
+  for (int k = 0; k <= n; ++k) {
+    const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    const double nx = st.nx(), nu = st.nu(), ng = st.ng();
+    const double nxn = k < n ? qp.stages[static_cast<size_t>(k) + 1].nx() : 0.0;
+    const double nw = nx + nu;
+    // Row terms of the Hessian: diag(d)C, Cᵀ(dC), ... (ng (nx+nu)² multiply-adds).
+    double madds = ng * nw * nw;
+    if (k < n) {
+      madds += nxn * nxn * nw;                           // P [A B]
+      madds += k >= 1 ? nw * nw * nxn : nu * nu * nxn;   // [A B]ᵀ P [A B]
+      madds += nu * nu * nu / 6.0;                       // Cholesky of R̃
+      if (k >= 1) madds += nu * nu * nx + nx * nx * nu;  // K and P update
+    }
+    // Two vector sweeps (predictor, corrector): P c̃, Bᵀ pc, Aᵀ pc, Kᵀ re, triangular solves,
+    // forward sweep, row products, residuals (≈ 6 matrix-vector products of the stage blocks).
+    madds += 2.0 * (nxn * nxn + nxn * nw + nu * nu + nu * nx + nxn * nw + nxn * nxn);
+    madds += 3.0 * ng * nw + 2.0 * nw * nw;  // row values/transposes, residual products
+    flops += 2.0 * madds;
+  }
+  return flops;
+}
+
+}  // namespace swarmpc

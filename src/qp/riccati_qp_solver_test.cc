@@ -1,0 +1,512 @@
+#include "swarmpc/qp/riccati_qp_solver.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "dense_reference_test_util.h"
+#include "qp_test_problems_test_util.h"
+#include "random_ocp_qp_test_util.h"
+#include "swarmpc/control/tracking_mpc.h"
+#include "swarmpc/dynamics/vehicle.h"
+#include "swarmpc/qp/ipopt_qp_solver.h"
+
+// Counting malloc calls (this test binary only; AddressSanitizer brings its own allocator).
+#if !defined(__SANITIZE_ADDRESS__)
+#define SWARMPC_COUNT_MALLOC 1
+namespace {
+bool g_count_mallocs = false;
+long g_mallocs = 0;
+}  // namespace
+extern "C" void* __libc_malloc(size_t size);
+extern "C" void* malloc(size_t size) {
+  if (g_count_mallocs) ++g_mallocs;
+  return __libc_malloc(size);
+}
+#endif
+
+namespace swarmpc {
+namespace {
+
+using namespace swarmpc::testing;  // NOLINT: shared test helpers
+
+/// Random instances of varied sizes and kinds: the test set of the comparison with IPOPT.
+testing::RandomOcpQpOptions VariedOptions(int trial) {
+  testing::RandomOcpQpOptions o;
+  o.horizon = 1 + trial % 12;
+  o.nx = 1 + trial % 7;
+  o.nu = 1 + trial % 4;
+  o.ng = trial % 4;
+  o.vary_sizes = trial % 3 == 1;
+  o.state_bounds = trial % 5 != 4;
+  o.input_bounds = trial % 7 != 6;
+  o.soft_probability = trial % 4 == 0 ? 0.0 : 0.15 * (trial % 4);
+  o.equality_probability = trial % 6 == 2 ? 0.3 : 0.0;
+  o.fixed_input_probability = trial % 8 == 5 ? 0.3 : 0.0;
+  o.margin = trial % 2 == 0 ? 0.5 : 0.05;  // small margins: many active bounds
+  return o;
+}
+
+TEST(RiccatiQpSolverTest, RandomProblemsMatchIpopt) {
+  std::mt19937 rng(11);
+  RiccatiQpSolver riccati;
+  IpoptQpSolver ipopt;
+  int iterations = 0, active = 0;
+  const int trials = 300;
+  for (int trial = 0; trial < trials; ++trial) {
+    const OcpQp qp = testing::RandomOcpQp(VariedOptions(trial), rng);
+    OcpQpSolution ours, ref;
+    const QpSummary so = riccati.Solve(qp, Cold(), &ours);
+    const QpSummary sr = ipopt.Solve(qp, Tight(), &ref);
+    ASSERT_TRUE(sr.ok()) << "trial " << trial << ": " << sr.BriefReport();
+    ASSERT_TRUE(so.ok()) << "trial " << trial << ": " << so.BriefReport();
+    const OcpQpKkt kkt = ComputeKktResiduals(qp, ours);
+    EXPECT_LT(kkt.MaxRelative(), 1e-8)
+        << "trial " << trial << ": primal " << kkt.primal_residual << "/" << kkt.primal_scale
+        << " dual " << kkt.dual_residual << "/" << kkt.dual_scale << " comp " << kkt.complementarity
+        << " sign " << kkt.sign_violation << "; " << so.BriefReport();
+    EXPECT_NEAR(ours.objective, ref.objective, 1e-6 * std::max(1.0, std::abs(ref.objective)))
+        << "trial " << trial;
+    EXPECT_NEAR(so.objective, qp.Objective(ours.x, ours.u), 1e-12 * (1 + std::abs(so.objective)))
+        << "trial " << trial;
+    EXPECT_EQ(ours.x[0], qp.x0);
+    iterations += so.iterations;
+    for (const auto& l : ref.lam_u) active += (l.array().abs() > 1e-6).count();
+  }
+  EXPECT_GT(active, trials);  // the set exercises active bounds
+  RecordProperty("mean_iterations", std::to_string(static_cast<double>(iterations) / trials));
+}
+
+TEST(RiccatiQpSolverTest, EqualityOnlyProblemsMatchDenseKktInOneStep) {
+  std::mt19937 rng(1);
+  RiccatiQpSolver solver;
+  for (int trial = 0; trial < 60; ++trial) {
+    testing::RandomOcpQpOptions o;
+    o.horizon = trial % 9;
+    o.nx = 1 + trial % 6;
+    o.nu = 1 + trial % 3;
+    o.ng = 0;
+    o.vary_sizes = trial % 4 == 3;
+    o.state_bounds = o.input_bounds = false;
+    const OcpQp qp = testing::RandomOcpQp(o, rng);
+    const testing::DenseQp dense = testing::BuildDenseQp(qp);
+    const testing::DenseSolution ref_dense = testing::SolveEqualityConstrained(dense);
+    ASSERT_TRUE(ref_dense.ok);
+    const OcpQpSolution ref = testing::ToOcpQpSolution(qp, dense, ref_dense);
+    OcpQpSolution sol;
+    const QpSummary summary = solver.Solve(qp, Cold(), &sol);
+    ASSERT_TRUE(summary.ok()) << "trial " << trial << ": " << summary.BriefReport();
+    EXPECT_LE(MaxAbsDiff(sol.x, ref.x), 1e-8 * Scale(ref.x)) << "trial " << trial;
+    EXPECT_LE(MaxAbsDiff(sol.u, ref.u), 1e-8 * Scale(ref.u)) << "trial " << trial;
+    EXPECT_LE(MaxAbsDiff(sol.pi, ref.pi), 1e-8 * Scale(ref.pi)) << "trial " << trial;
+    EXPECT_NEAR(sol.objective, ref.objective, 1e-10 * (1.0 + std::abs(ref.objective)));
+    EXPECT_LE(summary.iterations, 1) << "trial " << trial;  // one Newton step is exact
+  }
+}
+
+TEST(RiccatiQpSolverTest, TinyProblemsMatchActiveSetEnumeration) {
+  std::mt19937 rng(3);
+  RiccatiQpSolver solver;
+  for (int trial = 0; trial < 80; ++trial) {
+    testing::RandomOcpQpOptions o;
+    o.horizon = 1 + trial % 3;
+    o.nx = 1 + trial % 2;
+    o.nu = 1;
+    o.ng = trial % 2;
+    o.margin = 0.1;
+    const OcpQp qp = testing::RandomOcpQp(o, rng);
+    const testing::DenseQp dense = testing::BuildDenseQp(qp);
+    const testing::DenseSolution ref_dense = testing::SolveByEnumeration(dense);
+    ASSERT_TRUE(ref_dense.ok) << "trial " << trial;
+    const OcpQpSolution ref = testing::ToOcpQpSolution(qp, dense, ref_dense);
+    OcpQpSolution sol;
+    const QpSummary s = solver.Solve(qp, Tight(), &sol);
+    ASSERT_TRUE(s.ok()) << "trial " << trial << ": " << s.BriefReport();
+    EXPECT_LE(MaxAbsDiff(sol.u, ref.u), 1e-6 * Scale(ref.u)) << "trial " << trial;
+    EXPECT_NEAR(sol.objective, ref.objective, 1e-8 * (1.0 + std::abs(ref.objective)));
+  }
+}
+
+TEST(RiccatiQpSolverTest, OptimaBeatFeasiblePerturbations) {
+  std::mt19937 rng(4);
+  RiccatiQpSolver solver;
+  int feasible = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    testing::RandomOcpQpOptions o = VariedOptions(trial);
+    o.equality_probability = 0.0;
+    o.fixed_input_probability = 0.0;
+    const OcpQp qp = testing::RandomOcpQp(o, rng);
+    OcpQpSolution sol;
+    const QpSummary summary = solver.Solve(qp, Tight(), &sol);
+    ASSERT_TRUE(summary.ok()) << "trial " << trial << ": " << summary.BriefReport();
+    feasible += CheckAgainstPerturbations(qp, sol, rng);
+  }
+  EXPECT_GT(feasible, 100);
+}
+
+TEST(RiccatiQpSolverTest, DegenerateProblems) {
+  std::mt19937 rng(5);
+  RiccatiQpSolver riccati;
+  IpoptQpSolver ipopt;
+  for (int trial = 0; trial < 40; ++trial) {
+    testing::RandomOcpQpOptions o;
+    o.horizon = 2 + trial % 8;
+    o.nx = 2 + trial % 4;
+    o.nu = 1 + trial % 3;
+    o.ng = 2;
+    o.margin = 1e-3;  // the reference trajectory sits (almost) on its bounds
+    o.bound_probability = 1.0;
+    o.linear_cost_scale = 10.0;
+    OcpQp qp = testing::RandomOcpQp(o, rng);
+    // Redundant rows: duplicate each stage's first general row (same bounds) and add a row
+    // implied by the input box.
+    for (int k = 0; k < qp.horizon(); ++k) {
+      OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+      const int ng = st.ng();
+      auto grow = [](Eigen::MatrixXd& m, const Eigen::RowVectorXd& row) {
+        m.conservativeResize(m.rows() + 1, Eigen::NoChange);
+        m.row(m.rows() - 1) = row;
+      };
+      auto grow_v = [](Eigen::VectorXd& v, double value) {
+        v.conservativeResize(v.size() + 1);
+        v[v.size() - 1] = value;
+      };
+      grow(st.C, st.C.row(0));
+      grow(st.D, st.D.row(0));
+      grow_v(st.d_lo, st.d_lo[0]);
+      grow_v(st.d_hi, st.d_hi[0]);
+      Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(st.nu());
+      e[0] = 1.0;
+      grow(st.C, Eigen::RowVectorXd::Zero(st.nx()));
+      grow(st.D, e);
+      grow_v(st.d_lo, st.u_lo[0] - 1.0);
+      grow_v(st.d_hi, st.u_hi[0] + 1.0);
+      ASSERT_EQ(st.ng(), ng + 2);
+    }
+    std::string error;
+    ASSERT_TRUE(qp.IsValid(&error)) << error;
+    OcpQpSolution ours, ref;
+    const QpSummary sr = ipopt.Solve(qp, Tight(), &ref);
+    const QpSummary so = riccati.Solve(qp, Cold(), &ours);
+    ASSERT_TRUE(sr.ok()) << "trial " << trial << ": " << sr.BriefReport();
+    ASSERT_TRUE(so.ok()) << "trial " << trial << ": " << so.BriefReport();
+    EXPECT_LT(ComputeKktResiduals(qp, ours).MaxRelative(), 1e-8) << "trial " << trial;
+    EXPECT_NEAR(ours.objective, ref.objective, 1e-6 * std::max(1.0, std::abs(ref.objective)));
+  }
+}
+
+TEST(RiccatiQpSolverTest, HardInfeasibleIsReportedAndSoftVersionPaysSlack) {
+  RiccatiQpSolver solver;
+  OcpQpSolution sol;
+  const QpSummary hard = solver.Solve(UnreachableTarget(false), Cold(), &sol);
+  EXPECT_EQ(hard.status, QpStatus::kInfeasible) << hard.BriefReport();
+  EXPECT_LT(hard.iterations, 60);
+  EXPECT_EQ(sol.x.size(), 6u);
+
+  const OcpQp soft_qp = UnreachableTarget(true);
+  const QpSummary soft = solver.Solve(soft_qp, Cold(), &sol);
+  ASSERT_TRUE(soft.ok()) << soft.BriefReport();
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(sol.u[static_cast<size_t>(k)][0], 1.0, 1e-7);
+  EXPECT_NEAR(sol.x[3][0], 0.045, 1e-7);
+  EXPECT_NEAR(sol.slack_x[3][0], 10.0 - 0.045, 1e-7);
+  EXPECT_NEAR(sol.lam_x[3][0], -(10.0 * sol.slack_x[3][0] + 1.0), 1e-5);
+  EXPECT_LT(ComputeKktResiduals(soft_qp, sol).MaxRelative(), 1e-8);
+}
+
+TEST(RiccatiQpSolverTest, RandomInfeasibleProblemsAreDetected) {
+  // Contradictory hard rows (a general row forcing an input beyond its box) in random
+  // problems: every one must end as kInfeasible, never as "solved".
+  std::mt19937 rng(12);
+  RiccatiQpSolver solver;
+  IpoptQpSolver ipopt;
+  for (int trial = 0; trial < 30; ++trial) {
+    testing::RandomOcpQpOptions o;
+    o.horizon = 2 + trial % 6;
+    o.nx = 1 + trial % 4;
+    o.nu = 1 + trial % 2;
+    o.ng = 1;
+    OcpQp qp = testing::RandomOcpQp(o, rng);
+    OcpQpStage& st = qp.stages[static_cast<size_t>(trial % qp.horizon())];
+    st.u_lo[0] = -1.0;
+    st.u_hi[0] = 1.0;
+    st.C.row(0).setZero();
+    st.D.row(0).setZero();
+    st.D(0, 0) = 1.0;
+    st.d_lo[0] = 2.0 + trial % 3;
+    st.d_hi[0] = std::numeric_limits<double>::infinity();
+    if (st.d_soft_l2.size() > 0) st.d_soft_l2[0] = st.d_soft_l1[0] = 0.0;
+    OcpQpSolution sol;
+    const QpSummary s = solver.Solve(qp, Cold(), &sol);
+    EXPECT_EQ(s.status, QpStatus::kInfeasible) << "trial " << trial << ": " << s.BriefReport();
+    OcpQpSolution ref;
+    EXPECT_EQ(ipopt.Solve(qp, Cold(), &ref).status, QpStatus::kInfeasible) << "trial " << trial;
+  }
+}
+
+TEST(RiccatiQpSolverTest, HorizonZeroIsAConstant) {
+  RiccatiQpSolver solver;
+  OcpQp qp;
+  qp.Resize(0, 3, 0, 1);
+  qp.x0 << 1.0, -2.0, 0.5;
+  qp.stages[0].Q = Eigen::Vector3d(1.0, 2.0, 3.0).asDiagonal();
+  qp.stages[0].q << 1.0, 1.0, 1.0;
+  qp.stages[0].C << 1.0, 1.0, 1.0;  // C x0 = −0.5
+  const double constant = 0.5 * (1.0 + 8.0 + 0.75) - 0.5;
+  OcpQpSolution sol;
+  QpSummary s = solver.Solve(qp, QpSolverOptions{}, &sol);
+  ASSERT_TRUE(s.ok()) << s.BriefReport();
+  ASSERT_EQ(sol.x.size(), 1u);
+  EXPECT_EQ(sol.x[0], qp.x0);
+  EXPECT_TRUE(sol.u.empty());
+  EXPECT_EQ(s.iterations, 0);
+  EXPECT_NEAR(s.objective, constant, 1e-15);
+  EXPECT_EQ(ComputeKktResiduals(qp, sol).MaxAbsolute(), 0.0);
+
+  qp.stages[0].d_hi << -1.0;  // hard and violated by 0.5
+  s = solver.Solve(qp, QpSolverOptions{}, &sol);
+  EXPECT_EQ(s.status, QpStatus::kInfeasible) << s.BriefReport();
+  EXPECT_NEAR(s.primal_residual, 0.5, 1e-15);
+
+  qp.stages[0].d_soft_l2 = Eigen::VectorXd::Constant(1, 4.0);
+  qp.stages[0].d_soft_l1 = Eigen::VectorXd::Constant(1, 1.0);
+  s = solver.Solve(qp, QpSolverOptions{}, &sol);
+  ASSERT_TRUE(s.ok()) << s.BriefReport();
+  EXPECT_NEAR(sol.slack_g[0][0], 0.5, 1e-15);
+  EXPECT_NEAR(sol.lam_g[0][0], 4.0 * 0.5 + 1.0, 1e-15);
+  EXPECT_NEAR(s.objective, constant + 0.5 * 4.0 * 0.25 + 0.5, 1e-15);
+  EXPECT_EQ(ComputeKktResiduals(qp, sol).MaxAbsolute(), 0.0);
+}
+
+TEST(RiccatiQpSolverTest, WarmStartCutsIterationsOnPerturbedProblems) {
+  std::mt19937 rng(6);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  RiccatiQpSolver solver;
+  int cold_total = 0, warm_total = 0;
+  for (int trial = 0; trial < 30; ++trial) {
+    testing::RandomOcpQpOptions o;
+    o.horizon = 2 + trial % 10;
+    o.nx = 1 + trial % 6;
+    o.nu = 1 + trial % 3;
+    o.ng = trial % 2;
+    o.soft_probability = trial % 3 == 0 ? 0.3 : 0.0;
+    const OcpQp qp = testing::RandomOcpQp(o, rng);
+    OcpQpSolution previous;
+    ASSERT_TRUE(solver.Solve(qp, Cold(), &previous).ok());
+    OcpQp perturbed = qp;
+    for (int i = 0; i < perturbed.x0.size(); ++i) perturbed.x0[i] += 1e-3 * normal(rng);
+    OcpQpSolution cold, warm = previous;
+    const QpSummary sc = solver.Solve(perturbed, Cold(), &cold);
+    const QpSummary sw = solver.Solve(perturbed, QpSolverOptions{}, &warm);
+    ASSERT_TRUE(sc.ok()) << sc.BriefReport();
+    ASSERT_TRUE(sw.ok()) << sw.BriefReport();
+    EXPECT_LT(ComputeKktResiduals(perturbed, warm).MaxRelative(), 1e-8);
+    EXPECT_LE(MaxAbsDiff(warm.u, cold.u), 1e-5 * Scale(cold.u)) << "trial " << trial;
+    cold_total += sc.iterations;
+    warm_total += sw.iterations;
+  }
+  EXPECT_LT(warm_total, cold_total);
+  RecordProperty("cold_iterations", std::to_string(cold_total / 30.0));
+  RecordProperty("warm_iterations", std::to_string(warm_total / 30.0));
+}
+
+TEST(RiccatiQpSolverTest, WarmStartFallsBackToThePreviousSolution) {
+  std::mt19937 rng(7);
+  testing::RandomOcpQpOptions o;
+  o.horizon = 10;
+  o.nx = 4;
+  o.nu = 2;
+  const OcpQp qp = testing::RandomOcpQp(o, rng);
+  RiccatiQpSolver solver;
+  OcpQpSolution first;
+  const QpSummary cold = solver.Solve(qp, Cold(), &first);
+  ASSERT_TRUE(cold.ok());
+  OcpQpSolution fresh;  // empty: the solver's own last iterate seeds the solve
+  const QpSummary warm = solver.Solve(qp, QpSolverOptions{}, &fresh);
+  ASSERT_TRUE(warm.ok());
+  EXPECT_LT(warm.iterations, cold.iterations);
+  EXPECT_LE(MaxAbsDiff(fresh.u, first.u), 1e-6 * Scale(first.u));
+}
+
+TEST(RiccatiQpSolverTest, IterationLimitAndTimeBudgetAreResults) {
+  const OcpQp qp = DoubleIntegratorTracking();
+  RiccatiQpSolver solver;
+  OcpQpSolution sol;
+  QpSolverOptions o = Cold();
+  o.max_iterations = 2;
+  QpSummary s = solver.Solve(qp, o, &sol);
+  EXPECT_EQ(s.status, QpStatus::kMaxIterations) << s.BriefReport();
+  EXPECT_EQ(s.iterations, 2);
+  EXPECT_EQ(sol.u.size(), 30u);
+  for (const auto& u : sol.u) EXPECT_TRUE(u.allFinite());
+
+  o = Cold();
+  o.time_budget_s = 1e-9;
+  s = solver.Solve(qp, o, &sol);
+  EXPECT_EQ(s.status, QpStatus::kTimeBudgetExceeded) << s.BriefReport();
+  EXPECT_EQ(s.iterations, 0);
+
+  o.time_budget_s = 10.0;
+  EXPECT_TRUE(solver.Solve(qp, o, &sol).ok());
+}
+
+TEST(RiccatiQpSolverTest, BadInputIsAResultNotAnException) {
+  RiccatiQpSolver solver;
+  OcpQp qp = DoubleIntegratorTracking();
+  qp.stages[3].B.resize(3, 1);
+  OcpQpSolution sol;
+  QpSummary s = solver.Solve(qp, QpSolverOptions{}, &sol);
+  EXPECT_EQ(s.status, QpStatus::kNumericalError);
+  EXPECT_NE(s.message.find("invalid problem: stage 3: B"), std::string::npos) << s.message;
+
+  QpSolverOptions bad;
+  bad.tolerance = -1.0;
+  s = solver.Solve(DoubleIntegratorTracking(), bad, &sol);
+  EXPECT_EQ(s.status, QpStatus::kNumericalError);
+  EXPECT_EQ(solver.Solve(DoubleIntegratorTracking(), QpSolverOptions{}, nullptr).status,
+            QpStatus::kNumericalError);
+
+  OcpQpSolution junk;  // a mismatched warm start is ignored
+  junk.x = {Eigen::VectorXd::Ones(7)};
+  EXPECT_TRUE(solver.Solve(DoubleIntegratorTracking(), QpSolverOptions{}, &junk).ok());
+
+  // A non-convex input block is reported, not a crash or NaN.
+  OcpQp indefinite = DoubleIntegratorTracking();
+  for (auto& st : indefinite.stages) {
+    if (st.nu() > 0) st.R << -10.0;
+    st.u_lo.setConstant(-std::numeric_limits<double>::infinity());
+    st.u_hi.setConstant(std::numeric_limits<double>::infinity());
+  }
+  s = solver.Solve(indefinite, Cold(), &sol);
+  EXPECT_EQ(s.status, QpStatus::kNumericalError) << s.BriefReport();
+}
+
+TEST(RiccatiQpSolverTest, OneSolverHandlesChangingSizesAndPatterns) {
+  std::mt19937 rng(8);
+  RiccatiQpSolver shared;
+  for (int trial = 0; trial < 30; ++trial) {
+    testing::RandomOcpQpOptions o;
+    o.horizon = trial % 4 == 0 ? 3 : 1 + trial % 7;
+    o.nx = trial % 4 == 0 ? 2 : 1 + trial % 5;
+    o.nu = 1 + trial % 2;
+    o.ng = trial % 3;
+    o.soft_probability = trial % 2 ? 0.4 : 0.0;
+    const OcpQp qp = testing::RandomOcpQp(o, rng);
+    OcpQpSolution a, b;
+    const QpSummary sa = shared.Solve(qp, QpSolverOptions{}, &a);
+    RiccatiQpSolver fresh;
+    const QpSummary sb = fresh.Solve(qp, Cold(), &b);
+    ASSERT_TRUE(sa.ok()) << sa.BriefReport();
+    ASSERT_TRUE(sb.ok()) << sb.BriefReport();
+    EXPECT_LE(MaxAbsDiff(a.u, b.u), 1e-6 * Scale(b.u)) << "trial " << trial;
+  }
+}
+
+TEST(RiccatiQpSolverTest, ParallelInstancesAreDeterministic) {
+  std::mt19937 rng(9);
+  std::vector<OcpQp> problems;
+  for (int i = 0; i < 8; ++i) problems.push_back(testing::RandomOcpQp(VariedOptions(i), rng));
+  std::vector<OcpQpSolution> sequential(problems.size()), parallel(problems.size());
+  for (size_t i = 0; i < problems.size(); ++i) {
+    RiccatiQpSolver solver;
+    ASSERT_TRUE(solver.Solve(problems[i], Cold(), &sequential[i]).ok());
+  }
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < problems.size(); ++i) {
+    threads.emplace_back([&, i] {
+      RiccatiQpSolver solver;
+      solver.Solve(problems[i], Cold(), &parallel[i]);
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (size_t i = 0; i < problems.size(); ++i) {
+    EXPECT_EQ(MaxAbsDiff(parallel[i].u, sequential[i].u), 0.0);
+  }
+}
+
+TEST(RiccatiQpSolverTest, FireflyTrackingQpMatchesIpopt) {
+  // The exact QP the tracking MPC solves (nx 12, nu 4, N 20, soft state bounds), far from the
+  // goal so that input and velocity limits are active.
+  TrackingMpcOptions options;
+  options.solver = "riccati";
+  TrackingMpc mpc(FireflyParams(), options);
+  State x = State::Zero();
+  mpc.Step(x, Vec3(8.0, -5.0, 3.0));
+  const OcpQp qp = mpc.qp();
+  RiccatiQpSolver riccati;
+  IpoptQpSolver ipopt;
+  OcpQpSolution ours, ref;
+  const QpSummary so = riccati.Solve(qp, Tight(), &ours);
+  const QpSummary sr = ipopt.Solve(qp, QpSolverOptions{}, &ref);
+  ASSERT_TRUE(sr.ok()) << sr.BriefReport();
+  ASSERT_TRUE(so.ok()) << so.BriefReport();
+  EXPECT_LT(ComputeKktResiduals(qp, ours).MaxRelative(), 1e-10);
+  EXPECT_NEAR(ours.objective, ref.objective, 1e-7 * std::abs(ref.objective));
+  // Inputs agree to the accuracy of IPOPT's solution (its KKT residual is ~1e-8 relative).
+  EXPECT_LE(MaxAbsDiff(ours.u, ref.u), 1e-4 * Scale(ref.u));
+  int active = 0;  // the velocity limits bind on the way
+  for (const auto& l : ours.lam_x) active += (l.array().abs() > 1e-6).count();
+  EXPECT_GT(active, 0);
+}
+
+TEST(RiccatiQpSolverTest, SolvesOfTheSameStructureDoNotAllocate) {
+#ifndef SWARMPC_COUNT_MALLOC
+  GTEST_SKIP() << "malloc is not countable under AddressSanitizer";
+#else
+  // A closed-loop-like sequence: the firefly QP with 4 soft general rows per stage whose
+  // numbers (x0, bounds, C) change every solve; sizes and patterns stay.
+  TrackingMpcOptions options;
+  TrackingMpc mpc(FireflyParams(), options);
+  mpc.Step(State::Zero(), Vec3(5.0, 1.0, 2.0));
+  OcpQp qp = mpc.qp();
+  for (int k = 1; k <= qp.horizon(); ++k) {
+    OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    st.C = Eigen::MatrixXd::Zero(4, st.nx());
+    st.D = Eigen::MatrixXd::Zero(4, st.nu());
+    st.d_lo = Eigen::VectorXd::Constant(4, -std::numeric_limits<double>::infinity());
+    st.d_hi = Eigen::VectorXd::Constant(4, 3.0);
+    st.d_soft_l2 = Eigen::VectorXd::Constant(4, 1e4);
+    st.d_soft_l1 = Eigen::VectorXd::Constant(4, 1e3);
+    for (int i = 0; i < 4; ++i) st.C(i, i % 3) = 1.0;
+  }
+  RiccatiQpSolver solver;
+  OcpQpSolution sol;
+  g_mallocs = 0;
+  g_count_mallocs = true;
+  const bool first_ok = solver.Solve(qp, QpSolverOptions{}, &sol).ok();  // sizes the workspace
+  g_count_mallocs = false;
+  ASSERT_TRUE(first_ok);
+  EXPECT_GT(g_mallocs, 100);  // the counter sees the setup's allocations
+  long mallocs = 0;
+  for (int step = 0; step < 10; ++step) {
+    qp.x0[0] += 0.05;
+    for (int k = 1; k <= qp.horizon(); ++k) {
+      qp.stages[static_cast<size_t>(k)].d_hi[0] = 1.0 + 0.1 * step;
+      qp.stages[static_cast<size_t>(k)].C(3, 1) = 0.1 * step;
+    }
+    g_mallocs = 0;
+    g_count_mallocs = true;
+    const QpSummary s = solver.Solve(qp, QpSolverOptions{}, &sol);
+    g_count_mallocs = false;
+    mallocs += g_mallocs;
+    ASSERT_TRUE(s.ok()) << s.BriefReport();
+  }
+  EXPECT_EQ(mallocs, 0);
+#endif
+}
+
+TEST(RiccatiQpSolverTest, FlopCountGrowsLinearlyInTheHorizon) {
+  OcpQp a, b;
+  a.Resize(10, 12, 4, 4);
+  b.Resize(20, 12, 4, 4);
+  const double fa = RiccatiFlopsPerIteration(a), fb = RiccatiFlopsPerIteration(b);
+  EXPECT_GT(fa, 50e3);
+  EXPECT_NEAR(fb / fa, 2.0, 0.1);
+}
+
+}  // namespace
+}  // namespace swarmpc

@@ -46,7 +46,18 @@ struct RiccatiQpSolver::Workspace {
     MatrixXd Qb, Sb, Rb, DC, DD, AB, PAB, M, Lr, K, P;
     VectorXd dg;  // effective diagonal of the general rows
     VectorXd p, kk, pc, re, tmp_x, tmp_u;
+    // General rows as sparse lists (rebuilt from C, D every solve; capacity set at setup):
+    // row i's entries are g_col/g_val[g_begin[i] .. g_begin[i+1]), column c < nx is x_c,
+    // c ≥ nx is u_{c−nx}. ORCA planes and obstacle planes touch 3 of 16 columns.
+    std::vector<int> g_begin, g_col;
+    std::vector<double> g_val;
+    // [A B] by columns, non-zeros only (rebuilt every solve): column c's entries are
+    // ab_row/ab_val[ab_begin[c] .. ab_begin[c+1]). The hover model's ZOH A has 26 of 144
+    // non-zeros and B 12 of 48, so the products with [A B] cost a fifth of the dense ones.
+    std::vector<int> ab_begin, ab_row;
+    std::vector<double> ab_val;
     // Dense kernels for this stage's sizes (see StageKernels).
+    void (*residual)(const OcpQpStage&, Stage&, const Stage*, const Stage*, double*) = nullptr;
     bool (*factor)(Stage&, const Stage&, bool, double, double) = nullptr;
     void (*backward)(Stage&, const Stage&, bool) = nullptr;
     void (*forward)(Stage&, Stage&, bool) = nullptr;
@@ -167,6 +178,34 @@ struct StageKernels {
     return P.allFinite();
   }
 
+  /// rdyn = A x + B u + c − x' (k < N); rx = Q x + Sᵀu + q − π_{k−1} + Aᵀπ (k ≥ 1);
+  /// ru = R u + S x + r + Bᵀπ; the row terms are added by the caller. `cscale` collects the
+  /// size of the cost gradients.
+  static void Residual(const OcpQpStage& st, Stage& s, const Stage* prev, const Stage* next,
+                       double* cscale) {
+    const int nx = s.nx, nu = s.nu;
+    if (next != nullptr) {
+      s.rdyn.noalias() = s.AB.leftCols(nx) * s.x;
+      if (nu > 0) s.rdyn.noalias() += s.AB.rightCols(nu) * s.u;
+      s.rdyn += st.c - next->x;
+    }
+    if (prev != nullptr) {
+      s.rx.noalias() = st.Q * s.x;
+      if (nu > 0) s.rx.noalias() += st.S.transpose() * s.u;
+      s.rx += st.q;
+      *cscale = std::max(*cscale, s.rx.lpNorm<Eigen::Infinity>());
+      s.rx -= prev->pi;
+      if (next != nullptr) s.rx.noalias() += s.AB.leftCols(nx).transpose() * s.pi;
+    }
+    if (nu > 0) {
+      s.ru.noalias() = st.R * s.u;
+      s.ru.noalias() += st.S * s.x;
+      s.ru += st.r;
+      *cscale = std::max(*cscale, s.ru.lpNorm<Eigen::Infinity>());
+      if (next != nullptr) s.ru.noalias() += s.AB.rightCols(nu).transpose() * s.pi;
+    }
+  }
+
   /// pc = P' c̃ + p', re = g̃_u + Bᵀpc, kk = −R̃⁻¹re, and for k ≥ 1 p = g̃_x + Aᵀpc + Kᵀre.
   static void Backward(Stage& s, const Stage& next, bool first) {
     const int nx = s.nx, nu = s.nu, nxn = s.nxn, nw = nx + nu;
@@ -253,17 +292,27 @@ struct FixedStageKernels {
 
   static bool Factor(Stage& s, const Stage& next, bool first, double reg, double rel_reg) {
     const double* pn = next.P.data();
-    const double* ab = s.AB.data();
+    const int* beg = s.ab_begin.data();
+    const int* row = s.ab_row.data();
+    const double* val = s.ab_val.data();
     double* pab = s.PAB.data();
     double* m = s.M.data();
-    for (int c = 0; c < NW; ++c) {
-      double* out = pab + c * NXN;
-      for (int i = 0; i < NXN; ++i) out[i] = 0.0;
-      MatVecAdd<NXN, NXN>(pn, ab + c * NXN, out);
-    }
+    // PAB = P'[A B] over the non-zeros of [A B]: Σ_{k ∈ nz(col c)} P'.col(k) (A B)(k, c).
     for (int c = first ? NX : 0; c < NW; ++c) {
+      double* __restrict__ out = pab + c * NXN;
+      for (int i = 0; i < NXN; ++i) out[i] = 0.0;
+      for (int e = beg[c]; e < beg[c + 1]; ++e) {
+        const double a = val[e];
+        const double* __restrict__ pk = pn + row[e] * NXN;
+        for (int i = 0; i < NXN; ++i) out[i] += pk[i] * a;
+      }
+    }
+    // M = [A B]ᵀ PAB, one triangle: M(r, c) = Σ_{k ∈ nz(col r)} (A B)(k, r) PAB(k, c).
+    for (int c = first ? NX : 0; c < NW; ++c) {
+      const double* pc = pab + c * NXN;
       for (int r = first ? NX : 0; r <= c; ++r) {
-        const double v = Dot<NXN>(ab + r * NXN, pab + c * NXN);
+        double v = 0.0;
+        for (int e = beg[r]; e < beg[r + 1]; ++e) v += val[e] * pc[row[e]];
         m[c * NW + r] = v;
         m[r * NW + c] = v;
       }
@@ -320,6 +369,34 @@ struct FixedStageKernels {
     return finite;
   }
 
+  static void Residual(const OcpQpStage& st, Stage& s, const Stage* prev, const Stage* next,
+                       double* cscale) {
+    const double* x = s.x.data();
+    const double* u = s.u.data();
+    if (next != nullptr) {
+      double* r = s.rdyn.data();
+      for (int i = 0; i < NXN; ++i) r[i] = st.c[i] - next->x[i];
+      AbAdd(s, x, u, r);
+    }
+    double cmax = *cscale;
+    if (prev != nullptr) {
+      double* r = s.rx.data();
+      for (int i = 0; i < NX; ++i) r[i] = st.q[i];
+      MatVecAdd<NX, NX>(st.Q.data(), x, r);
+      MatTVecAdd<NU, NX>(st.S.data(), u, r);
+      for (int i = 0; i < NX; ++i) cmax = std::max(cmax, std::abs(r[i]));
+      for (int i = 0; i < NX; ++i) r[i] -= prev->pi[i];
+      if (next != nullptr) AbTransposeAdd(s, s.pi.data(), 0, NX, r);
+    }
+    double* r = s.ru.data();
+    for (int i = 0; i < NU; ++i) r[i] = st.r[i];
+    MatVecAdd<NU, NU>(st.R.data(), u, r);
+    MatVecAdd<NU, NX>(st.S.data(), x, r);
+    for (int i = 0; i < NU; ++i) cmax = std::max(cmax, std::abs(r[i]));
+    if (next != nullptr) AbTransposeAdd(s, s.pi.data(), NX, NW, r);
+    *cscale = cmax;
+  }
+
   /// kk = −R̃⁻¹ re by the two triangular solves with L.
   static void SolveR(const double* l, const double* re, double* kk) {
     for (int i = 0; i < NU; ++i) {
@@ -335,32 +412,52 @@ struct FixedStageKernels {
     for (int i = 0; i < NU; ++i) kk[i] = -kk[i];
   }
 
+  /// y[c] += Σ_{k ∈ nz(col c)} (A B)(k, c) v[k] for columns c in [from, to): ([A B]ᵀ v).
+  static void AbTransposeAdd(const Stage& s, const double* v, int from, int to, double* y) {
+    const int* beg = s.ab_begin.data();
+    const int* row = s.ab_row.data();
+    const double* val = s.ab_val.data();
+    for (int c = from; c < to; ++c) {
+      double sum = 0.0;
+      for (int e = beg[c]; e < beg[c + 1]; ++e) sum += val[e] * v[row[e]];
+      y[c - from] += sum;
+    }
+  }
+  /// y += A x + B u over the non-zeros of [A B].
+  static void AbAdd(const Stage& s, const double* x, const double* u, double* y) {
+    const int* beg = s.ab_begin.data();
+    const int* row = s.ab_row.data();
+    const double* val = s.ab_val.data();
+    for (int c = 0; c < NW; ++c) {
+      const double wc = c < NX ? x[c] : u[c - NX];
+      if (wc == 0.0) continue;
+      for (int e = beg[c]; e < beg[c + 1]; ++e) y[row[e]] += val[e] * wc;
+    }
+  }
+
   static void Backward(Stage& s, const Stage& next, bool first) {
-    const double* ab = s.AB.data();
     double* pc = s.pc.data();
     for (int i = 0; i < NXN; ++i) pc[i] = next.p[i];
     MatVecAdd<NXN, NXN>(next.P.data(), s.rdyn.data(), pc);
     double* re = s.re.data();
     for (int i = 0; i < NU; ++i) re[i] = s.gu[i];
-    MatTVecAdd<NXN, NU>(ab + NX * NXN, pc, re);
+    AbTransposeAdd(s, pc, NX, NW, re);
     SolveR(s.Lr.data(), re, s.kk.data());
     if (!first) {
       double* p = s.p.data();
       for (int i = 0; i < NX; ++i) p[i] = s.gx[i];
-      MatTVecAdd<NXN, NX>(ab, pc, p);
+      AbTransposeAdd(s, pc, 0, NX, p);
       MatTVecAdd<NU, NX>(s.K.data(), re, p);
     }
   }
 
   static void Forward(Stage& s, Stage& next, bool first) {
-    const double* ab = s.AB.data();
     double* du = s.du.data();
     for (int i = 0; i < NU; ++i) du[i] = s.kk[i];
     if (!first) MatVecAdd<NU, NX>(s.K.data(), s.dx.data(), du);
     double* dxn = next.dx.data();
     for (int i = 0; i < NXN; ++i) dxn[i] = s.rdyn[i];
-    MatVecAdd<NXN, NX>(ab, s.dx.data(), dxn);
-    MatVecAdd<NXN, NU>(ab + NX * NXN, du, dxn);
+    AbAdd(s, s.dx.data(), du, dxn);
     double* dpi = s.dpi.data();
     for (int i = 0; i < NXN; ++i) dpi[i] = next.p[i];
     MatVecAdd<NXN, NXN>(next.P.data(), dxn, dpi);
@@ -374,11 +471,12 @@ using ForwardFn = void (*)(Stage&, Stage&, bool);
 /// The kernels for a stage's sizes: specialised for the sizes swarmpc's MPCs use (the 12-state
 /// multirotor with 4 inputs; 6-state point-mass models with 3), dynamic otherwise.
 template <int NX, int NU, int NXN>
-bool Pick(const Stage& s, FactorFn* f, BackwardFn* b, ForwardFn* fw) {
+bool Pick(Stage& s, FactorFn* f, BackwardFn* b, ForwardFn* fw) {
   if (s.nx != NX || s.nu != NU || s.nxn != NXN) return false;
   *f = &FixedStageKernels<NX, NU, NXN>::Factor;
   *b = &FixedStageKernels<NX, NU, NXN>::Backward;
   *fw = &FixedStageKernels<NX, NU, NXN>::Forward;
+  s.residual = &FixedStageKernels<NX, NU, NXN>::Residual;
   return true;
 }
 
@@ -389,6 +487,7 @@ void PickKernels(Stage* s) {
   s->factor = &StageKernels<D, D, D>::Factor;
   s->backward = &StageKernels<D, D, D>::Backward;
   s->forward = &StageKernels<D, D, D>::Forward;
+  s->residual = &StageKernels<D, D, D>::Residual;
 }
 
 /// The structure signature of `qp`: sizes per stage, then per row a code of
@@ -475,6 +574,12 @@ void Setup(const OcpQp& qp, Workspace* w) {
     s.re = VectorXd::Zero(s.nu);
     s.tmp_x = VectorXd::Zero(s.nx);
     s.tmp_u = VectorXd::Zero(s.nu);
+    s.g_begin.assign(static_cast<size_t>(s.ng) + 1, 0);
+    s.g_col.assign(static_cast<size_t>(s.ng) * static_cast<size_t>(s.nx + s.nu), 0);
+    s.g_val.assign(s.g_col.size(), 0.0);
+    s.ab_begin.assign(static_cast<size_t>(s.nx + s.nu) + 1, 0);
+    s.ab_row.assign(static_cast<size_t>(s.nxn) * static_cast<size_t>(s.nx + s.nu), 0);
+    s.ab_val.assign(s.ab_row.size(), 0.0);
     PickKernels(&s);
   }
   w->num_rows = rows;
@@ -503,6 +608,17 @@ void LoadData(const OcpQp& qp, Workspace* w) {
     if (k < n) {
       s.AB.leftCols(s.nx) = st.A;
       s.AB.rightCols(s.nu) = st.B;
+      int nz = 0;
+      for (int c = 0; c < s.nx + s.nu; ++c) {
+        s.ab_begin[static_cast<size_t>(c)] = nz;
+        for (int r = 0; r < s.nxn; ++r) {
+          if (s.AB(r, c) != 0.0) {
+            s.ab_row[static_cast<size_t>(nz)] = r;
+            s.ab_val[static_cast<size_t>(nz++)] = s.AB(r, c);
+          }
+        }
+      }
+      s.ab_begin[static_cast<size_t>(s.nx + s.nu)] = nz;
     }
     int j = s.row_begin;
     auto load = [&](double lo, double hi, bool soft, double rho, double sig) {
@@ -525,6 +641,23 @@ void LoadData(const OcpQp& qp, Workspace* w) {
            soft ? st.x_soft_l1[i] : 0.0);
     }
     for (int i : s.urow_index) load(st.u_lo[i], st.u_hi[i], false, 0.0, 0.0);
+    int nz = 0;
+    for (int i = 0; i < s.ng; ++i) {
+      s.g_begin[static_cast<size_t>(i)] = nz;
+      for (int c = 0; c < s.nx; ++c) {
+        if (st.C(i, c) != 0.0) {
+          s.g_col[static_cast<size_t>(nz)] = c;
+          s.g_val[static_cast<size_t>(nz++)] = st.C(i, c);
+        }
+      }
+      for (int c = 0; c < s.nu; ++c) {
+        if (st.D(i, c) != 0.0) {
+          s.g_col[static_cast<size_t>(nz)] = s.nx + c;
+          s.g_val[static_cast<size_t>(nz++)] = st.D(i, c);
+        }
+      }
+    }
+    s.g_begin[static_cast<size_t>(s.ng)] = nz;
     for (int i = 0; i < s.ng; ++i) {
       const bool soft = st.GeneralSoft(i);
       load(st.d_lo[i], st.d_hi[i], soft, soft ? st.d_soft_l2[i] : 0.0,
@@ -535,28 +668,40 @@ void LoadData(const OcpQp& qp, Workspace* w) {
 }
 
 /// Row values v = a_jᵀ w of stage k into `out` (the rows' segment). O(ng (nx + nu)).
-void RowValues(const OcpQpStage& st, const Stage& s, const VectorXd& x, const VectorXd& u,
+void RowValues(const OcpQpStage& /*st*/, const Stage& s, const VectorXd& x, const VectorXd& u,
                VectorXd* out) {
   int j = s.row_begin;
   for (int i : s.xrow_index) (*out)[j++] = x[i];
   for (int i : s.urow_index) (*out)[j++] = u[i];
-  if (s.ng > 0) {
-    auto seg = out->segment(j, s.ng);
-    seg.noalias() = st.C * x;
-    if (s.nu > 0) seg.noalias() += st.D * u;
+  for (int i = 0; i < s.ng; ++i) {
+    double v = 0.0;
+    for (int e = s.g_begin[static_cast<size_t>(i)]; e < s.g_begin[static_cast<size_t>(i) + 1];
+         ++e) {
+      const int c = s.g_col[static_cast<size_t>(e)];
+      v += s.g_val[static_cast<size_t>(e)] * (c < s.nx ? x[c] : u[c - s.nx]);
+    }
+    (*out)[j++] = v;
   }
 }
 
-/// Adds Σ_j a_j y_j over stage k's rows to (gx, gu). O(ng (nx + nu)).
-void AddRowTranspose(const OcpQpStage& st, const Stage& s, const VectorXd& y, bool with_x,
+/// Adds Σ_j a_j y_j over stage k's rows to (gx, gu). O(non-zeros of the rows).
+void AddRowTranspose(const OcpQpStage& /*st*/, const Stage& s, const VectorXd& y, bool with_x,
                      VectorXd* gx, VectorXd* gu) {
   int j = s.row_begin;
   for (int i : s.xrow_index) (*gx)[i] += y[j++];
   for (int i : s.urow_index) (*gu)[i] += y[j++];
-  if (s.ng > 0) {
-    const auto seg = y.segment(j, s.ng);
-    if (with_x) gx->noalias() += st.C.transpose() * seg;
-    if (s.nu > 0) gu->noalias() += st.D.transpose() * seg;
+  for (int i = 0; i < s.ng; ++i, ++j) {
+    const double yj = y[j];
+    if (yj == 0.0) continue;
+    for (int e = s.g_begin[static_cast<size_t>(i)]; e < s.g_begin[static_cast<size_t>(i) + 1];
+         ++e) {
+      const int c = s.g_col[static_cast<size_t>(e)];
+      if (c < s.nx) {
+        if (with_x) (*gx)[c] += s.g_val[static_cast<size_t>(e)] * yj;
+      } else {
+        (*gu)[c - s.nx] += s.g_val[static_cast<size_t>(e)] * yj;
+      }
+    }
   }
 }
 
@@ -571,11 +716,9 @@ void ComputeResiduals(const OcpQp& qp, Workspace* w) {
     const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
     Stage& s = w->stages[static_cast<size_t>(k)];
     RowValues(st, s, s.x, s.u, &w->v);
+    s.residual(st, s, k >= 1 ? &w->stages[static_cast<size_t>(k) - 1] : nullptr,
+               k < n ? &w->stages[static_cast<size_t>(k) + 1] : nullptr, &cscale);
     if (k < n) {
-      const Stage& next = w->stages[static_cast<size_t>(k) + 1];
-      s.rdyn.noalias() = s.AB.leftCols(s.nx) * s.x;
-      s.rdyn.noalias() += s.AB.rightCols(s.nu) * s.u;
-      s.rdyn += st.c - next.x;
       pres = std::max(pres, InfNorm(s.rdyn));
       pscale = std::max(pscale, InfNorm(st.c));
     }
@@ -630,21 +773,6 @@ void ComputeResiduals(const OcpQp& qp, Workspace* w) {
   for (int k = 0; k <= n; ++k) {
     const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
     Stage& s = w->stages[static_cast<size_t>(k)];
-    if (k >= 1) {
-      s.rx.noalias() = st.Q * s.x;
-      if (s.nu > 0) s.rx.noalias() += st.S.transpose() * s.u;
-      s.rx += st.q;
-      cscale = std::max(cscale, InfNorm(s.rx));
-      s.rx -= w->stages[static_cast<size_t>(k) - 1].pi;
-      if (k < n) s.rx.noalias() += s.AB.leftCols(s.nx).transpose() * s.pi;
-    }
-    if (s.nu > 0) {
-      s.ru.noalias() = st.R * s.u;
-      s.ru.noalias() += st.S * s.x;
-      s.ru += st.r;
-      cscale = std::max(cscale, InfNorm(s.ru));
-      s.ru.noalias() += s.AB.rightCols(s.nu).transpose() * s.pi;
-    }
     AddRowTranspose(st, s, w->y, k >= 1, &s.rx, &s.ru);
     if (k >= 1) dres = std::max(dres, InfNorm(s.rx));
     dres = std::max(dres, InfNorm(s.ru));
@@ -702,16 +830,24 @@ bool Factorize(const OcpQp& qp, double reg, double rel_reg, Workspace* w) {
     s.Rb = st.R;
     for (int i : s.urow_index) s.Rb(i, i) += w->d[j++];
     if (s.nu > 0 && k >= 1) s.Sb = st.S;
-    if (s.ng > 0) {
-      s.dg = w->d.segment(j, s.ng);
-      if (k >= 1) {
-        s.DC.noalias() = s.dg.asDiagonal() * st.C;
-        s.Qb.noalias() += st.C.transpose() * s.DC;
-        if (s.nu > 0) s.Sb.noalias() += st.D.transpose() * s.DC;
-      }
-      if (s.nu > 0) {
-        s.DD.noalias() = s.dg.asDiagonal() * st.D;
-        s.Rb.noalias() += st.D.transpose() * s.DD;
+    // General rows: d_i a_i a_iᵀ over each row's non-zeros (stage 0: input block only).
+    for (int i = 0; i < s.ng; ++i, ++j) {
+      const double di = w->d[j];
+      const int b = s.g_begin[static_cast<size_t>(i)], e = s.g_begin[static_cast<size_t>(i) + 1];
+      for (int p1 = b; p1 < e; ++p1) {
+        const int c1 = s.g_col[static_cast<size_t>(p1)];
+        const double v1 = di * s.g_val[static_cast<size_t>(p1)];
+        for (int p2 = b; p2 < e; ++p2) {
+          const int c2 = s.g_col[static_cast<size_t>(p2)];
+          const double v = v1 * s.g_val[static_cast<size_t>(p2)];
+          if (c1 < s.nx) {
+            if (c2 < s.nx && k >= 1) s.Qb(c1, c2) += v;
+          } else if (c2 < s.nx) {
+            if (k >= 1) s.Sb(c1 - s.nx, c2) += v;
+          } else {
+            s.Rb(c1 - s.nx, c2 - s.nx) += v;
+          }
+        }
       }
     }
     if (k == n) {

@@ -1085,6 +1085,26 @@ bool Matches(const std::vector<VectorXd>& list, const Workspace& w, int count,
   return true;
 }
 
+/// Moves every slack at least `t_min` inside and raises multipliers to μ0/t (the primal and
+/// the dynamics multipliers are kept). O(rows).
+void Recentre(double mu0, double t_min, Workspace* w) {
+  for (int j = 0; j < w->num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    if (w->has_hi[js]) {
+      w->tu[j] = std::max(w->tu[j], t_min);
+      w->zu[j] = std::max(w->zu[j], mu0 / w->tu[j]);
+    }
+    if (w->has_lo[js]) {
+      w->tl[j] = std::max(w->tl[j], t_min);
+      w->zl[j] = std::max(w->zl[j], mu0 / w->tl[j]);
+    }
+    if (w->soft[js]) {
+      w->s[j] = std::max(w->s[j], t_min);
+      w->zs[j] = std::max(w->zs[j], mu0 / w->s[j]);
+    }
+  }
+}
+
 }  // namespace
 
 RiccatiQpSolver::RiccatiQpSolver(const RiccatiQpSolverSettings& settings)
@@ -1281,7 +1301,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
   QpStatus status = QpStatus::kMaxIterations;
   const char* message = nullptr;
   const double tol = options.tolerance;
-  int iter = 0;
+  int iter = 0, short_steps = 0, recentres = 0;
   for (;; ++iter) {
     if (n == 0) {
       status = QpStatus::kSolved;
@@ -1356,6 +1376,16 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
     }
     SolveNewton(qp, &w);
     const double alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
+    // Stall guard: a warm start can leave a row jammed against the boundary with a large
+    // multiplier, and then every step is tiny. After 3 such steps in a row, re-centre the
+    // slacks and multipliers (primal kept) and continue; at most twice per solve.
+    short_steps = alpha < 1e-2 ? short_steps + 1 : 0;
+    if (short_steps >= 3 && recentres < 2) {
+      Recentre(std::max(w.mu, 1e-2), 1e-2, &w);
+      short_steps = 0;
+      ++recentres;
+      continue;
+    }
     // Update.
     for (int k = 0; k <= n; ++k) {
       Stage& s = w.stages[static_cast<size_t>(k)];

@@ -15,7 +15,6 @@ controller:
   type: centralized
   dt: 0.1
   horizon: 20
-  solver: ipopt
   discretization: zoh
   time_budget: 0
   weights:

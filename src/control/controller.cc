@@ -3,6 +3,7 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/control/tracking_mpc.h"
 
 namespace swarmpc {
@@ -45,13 +46,22 @@ class TrackingSwarmController final : public SwarmController {
 
 }  // namespace
 
-std::vector<std::string> AvailableControllerTypes() { return {"tracking"}; }
+std::vector<std::string> AvailableControllerTypes() {
+  return {"tracking", "centralized", "centralized-joint"};
+}
 
 std::unique_ptr<SwarmController> MakeController(const Scenario& scenario) {
   const std::string& type = scenario.controller.type;
   if (type == "tracking") return std::make_unique<TrackingSwarmController>(scenario);
+  if (type == "centralized" || type == "centralized-joint") {
+    return MakeCentralizedController(scenario);
+  }
+  std::string available;
+  for (const std::string& t : AvailableControllerTypes()) {
+    available += std::string(available.empty() ? "" : ", ") + t;
+  }
   throw std::invalid_argument("controller '" + type +
-                              "' is not available in this build (available: tracking)");
+                              "' is not available in this build (available: " + available + ")");
 }
 
 }  // namespace swarmpc

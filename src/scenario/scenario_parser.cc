@@ -570,6 +570,9 @@ const std::vector<ControllerKey>& ControllerKeys() {
       {"solver",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
          s->solver = ctx.Name(node, key);
+         if (s->solver != "riccati" && s->solver != "ipopt") {
+           ctx.Fail(node, key, "unknown QP solver '" + s->solver + "' (known: riccati, ipopt)");
+         }
        },
        {}},
       {"discretization",
@@ -619,6 +622,64 @@ const std::vector<ControllerKey>& ControllerKeys() {
          m.Read("input", &s->limits.input, Range::kPositive);
        },
        {}},
+      // --- centralised OBCA MPC (docs/centralized.md) ---
+      {"method",
+       [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
+         const std::string method = ctx.String(node, key);
+         if (method != "sqp" && method != "ipopt") {
+           ctx.Fail(node, key, "unknown method '" + method + "'; known: sqp, ipopt");
+         }
+         s->centralized.method = method;
+       },
+       {"centralized"}},
+      {"sqp",
+       [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
+         MapReader m(ctx, node, key);
+         m.Allow({"iterations", "tolerance"});
+         if (const YAML::Node* it = m.Find("iterations")) {
+           const long long n = ctx.Integer(*it, m.Key("iterations"));
+           if (n < 1 || n > 1000) {
+             ctx.Fail(*it, m.Key("iterations"),
+                      "must be an integer in 1..1000, got " + std::to_string(n));
+           }
+           s->centralized.sqp_iterations = static_cast<int>(n);
+         }
+         m.Read("tolerance", &s->centralized.sqp_tolerance, Range::kPositive);
+       },
+       {"centralized"}},
+      {"obstacle_margin",
+       [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
+         s->centralized.obstacle_margin = ctx.Number(node, key, Range::kNonNegative);
+       },
+       {"centralized", "centralized-joint"}},
+      {"agent_margin",
+       [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
+         s->centralized.agent_margin = ctx.Number(node, key, Range::kNonNegative);
+       },
+       {"centralized", "centralized-joint"}},
+      {"downwash",
+       [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
+         MapReader m(ctx, node, key);
+         m.Allow({"sides", "radius", "half_height"});
+         if (const YAML::Node* sides = m.Find("sides")) {
+           const long long n = ctx.Integer(*sides, m.Key("sides"));
+           if (n < 3 || n > 64) {
+             ctx.Fail(*sides, m.Key("sides"), "must be an integer in 3..64, got " + std::to_string(n));
+           }
+           s->centralized.prism_sides = static_cast<int>(n);
+         }
+         m.Read("radius", &s->centralized.prism_radius, Range::kPositive);
+         m.Read("half_height", &s->centralized.prism_half_height, Range::kPositive);
+       },
+       {"centralized", "centralized-joint"}},
+      {"collision_penalty",
+       [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
+         MapReader m(ctx, node, key);
+         m.Allow({"l2", "l1"});
+         m.Read("l2", &s->centralized.collision_l2, Range::kNonNegative);
+         m.Read("l1", &s->centralized.collision_l1, Range::kNonNegative);
+       },
+       {"centralized", "centralized-joint"}},
   };
   return keys;
 }

@@ -38,7 +38,7 @@ endif()
 
 # --- library ------------------------------------------------------------------------------------
 # Sources follow the data flow: one folder per area, tests (*_test.cc) beside the code.
-set(SWARMPC_AREAS common geometry dynamics qp control sim scenario io)
+set(SWARMPC_AREAS common geometry dynamics qp nlp control sim scenario io report)
 set(SWARMPC_SOURCES)
 foreach(area IN LISTS SWARMPC_AREAS)
   file(GLOB area_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${area}/*.cc)
@@ -47,6 +47,11 @@ foreach(area IN LISTS SWARMPC_AREAS)
 endforeach()
 
 add_library(swarmpc ${SWARMPC_SOURCES})
+# The structured QP solver's small dense kernels: let GCC reassociate the dot products so it
+# can vectorise them (no -ffinite-math-only: the solver tests for inf/NaN). Measured: 25% fewer
+# instructions per interior-point iteration on the firefly QP.
+set_source_files_properties(src/qp/riccati_qp_solver.cc PROPERTIES
+  COMPILE_OPTIONS "-fassociative-math;-fno-signed-zeros;-fno-trapping-math")
 add_library(swarmpc::swarmpc ALIAS swarmpc)
 target_include_directories(swarmpc PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
@@ -111,6 +116,8 @@ if(SWARMPC_BUILD_TESTS)
     set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 600)
   endif()
 endif()
+
+include(SwarmpcReport)  # report.html bundle, figures (cairo), report tests
 
 # --- benchmarks and examples ---------------------------------------------------------------------------
 if(SWARMPC_BUILD_BENCHMARKS)

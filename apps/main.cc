@@ -17,6 +17,7 @@
 #include "swarmpc/common/log.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/io/run_output.h"
+#include "swarmpc/report/report.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/scenario/scenario_parser.h"
 #include "swarmpc/sim/runner.h"
@@ -33,6 +34,9 @@ std::vector<Registration>& Registry() {
   return registry;
 }
 }  // namespace
+
+// Defined in report_command.cc: prints where the report files went.
+void PrintReportSummary(const ReportFiles& files);
 
 bool RegisterCommand(int order, CommandSetup setup) {
   Registry().push_back({order, std::move(setup)});
@@ -103,7 +107,7 @@ void PrintSummary(const swarmpc::RunMetrics& m, const std::string& out_dir) {
   std::snprintf(buf, sizeof buf, "%.1f s simulated in %.2f s wall (real-time factor %.1f)",
                 m.sim_time_s, m.wall_time_s, m.wall_time_s > 0 ? m.sim_time_s / m.wall_time_s : 0);
   row("time", buf);
-  row("results", out_dir + "/{metrics.json,trajectory.csv}");
+  row("results", out_dir + "/{metrics.json,trajectory.csv,predictions.csv,run.json}");
 }
 
 std::vector<swarmpc::ScenarioOverride> CollectOverrides(const std::vector<std::string>& sets,
@@ -151,6 +155,8 @@ int RunCommand(const std::string& scenario_arg, std::string out_dir, const std::
   }
   swarmpc::WriteRunOutputs(out_dir, scenario, result);
   PrintSummary(result.metrics, out_dir);
+  // The report is built from the files just written, exactly as `swarmpc report` does.
+  swarmpc::cli::PrintReportSummary(swarmpc::RegenerateReport(out_dir));
   return kExitOk;
 }
 

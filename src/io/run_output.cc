@@ -5,6 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
+#include "swarmpc/io/run_record.h"
+
 namespace swarmpc {
 namespace {
 
@@ -100,6 +102,9 @@ void WriteRunOutputs(const std::string& directory, const Scenario& scenario,
   if (!metrics) throw std::runtime_error("error writing " + metrics_path);
   WriteTrajectoryCsv((std::filesystem::path(directory) / "trajectory.csv").string(), scenario,
                      result.trajectory);
+  const RunRecord record = MakeRunRecord(scenario, result);
+  WriteRunJson((std::filesystem::path(directory) / "run.json").string(), record);
+  WritePredictionsCsv((std::filesystem::path(directory) / "predictions.csv").string(), record);
 }
 
 }  // namespace swarmpc

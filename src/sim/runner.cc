@@ -76,6 +76,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     step_ms.push_back(1e3 * (stats.wall_time_s > 0 ? stats.wall_time_s : tick_wall));
     for (double t : stats.solve_times_s) solve_ms.push_back(1e3 * t);
     m.solver_failures += stats.solver_failures;
+    const int failures_before = m.solver_failures - stats.solver_failures;
 
     for (int i = 0; i < n; ++i) {
       Input wrench = commands[i].wrench;
@@ -94,8 +95,17 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
         const RotorVector& rotors = sim.rotor_setpoints(i);
         sample.rotor_speeds.assign(rotors.data(), rotors.data() + rotors.size());
         sample.fallback = commands[i].fallback;
+        sample.predicted_positions = commands[i].predicted_positions;
         result.trajectory.push_back(std::move(sample));
       }
+    }
+    if (options.record_trajectory) {
+      TickRecord record;
+      record.time = observation.time;
+      record.step_wall_ms = step_ms.back();
+      for (double t : stats.solve_times_s) record.solve_ms.push_back(1e3 * t);
+      record.solver_failures = m.solver_failures - failures_before;
+      result.ticks.push_back(std::move(record));
     }
     // Advance one control period, tracking arrivals at physics resolution.
     for (int s = 0; s < steps_per_tick; ++s) {

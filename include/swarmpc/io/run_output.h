@@ -1,4 +1,4 @@
-// Writing a run's results: metrics.json and trajectory.csv.
+// Writing a run's results: metrics.json, trajectory.csv, run.json, predictions.csv.
 #pragma once
 
 #include <string>
@@ -20,7 +20,8 @@ std::string MetricsToJson(const RunMetrics& metrics);
 void WriteTrajectoryCsv(const std::string& path, const Scenario& scenario,
                         const std::vector<TrajectorySample>& trajectory);
 
-/// Writes metrics.json and trajectory.csv into `directory` (created when missing).
+/// Writes metrics.json, trajectory.csv, run.json and predictions.csv into `directory` (created
+/// when missing): everything `ReadRunRecord` (io/run_record.h) and the report need.
 /// Throws std::runtime_error when a file cannot be written.
 void WriteRunOutputs(const std::string& directory, const Scenario& scenario,
                      const RunResult& result);

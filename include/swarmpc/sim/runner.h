@@ -29,6 +29,17 @@ struct TrajectorySample {
   Input command = Input::Zero();
   std::vector<double> rotor_speeds;
   bool fallback = false;
+  /// The controller's predicted positions x_1..x_T [m] made at `time` (x_k is the prediction
+  /// for `time` + k·dt); empty when the controller gave none (e.g. on fallback).
+  std::vector<Vec3> predicted_positions;
+};
+
+/// Timing of one control tick (recorded with the trajectory).
+struct TickRecord {
+  double time = 0.0;             ///< simulated time at the start of the tick [s]
+  double step_wall_ms = 0.0;     ///< wall time of the whole tick (all drones) [ms]
+  std::vector<double> solve_ms;  ///< each optimisation solved during the tick [ms]
+  int solver_failures = 0;       ///< failed solves and refused commands this tick
 };
 
 struct AgentOutcome {
@@ -64,6 +75,7 @@ struct RunMetrics {
 struct RunResult {
   RunMetrics metrics;
   std::vector<TrajectorySample> trajectory;
+  std::vector<TickRecord> ticks;  ///< one per control tick when the trajectory is recorded
 };
 
 struct RunOptions {

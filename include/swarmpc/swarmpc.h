@@ -3,6 +3,7 @@
 
 #include "swarmpc/common/log.h"
 #include "swarmpc/common/types.h"
+#include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/mixer.h"
@@ -12,6 +13,7 @@
 #include "swarmpc/io/run_output.h"
 #include "swarmpc/qp/ocp_qp.h"
 #include "swarmpc/qp/qp_solver.h"
+#include "swarmpc/qp/riccati_qp_solver.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/scenario/scenario.h"
 #include "swarmpc/scenario/scenario_parser.h"

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "swarmpc/common/log.h"
+#include "swarmpc/qp/ipopt_qp_solver.h"
 
 namespace swarmpc {
 namespace {
@@ -23,14 +24,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kIpoptInf = 1e20;
 
 double ToIpopt(double bound) { return std::clamp(bound, -kIpoptInf, kIpoptInf); }
-
-/// IPOPT 3.11's MUMPS interface keeps static state: one NLP solve at a time per process.
-/// (The OCP-QP backend has its own lock in src/qp; the centralised controller never runs both
-/// at once.)
-std::mutex& NlpMutex() {
-  static std::mutex mutex;
-  return mutex;
-}
 
 bool HasFiniteBound(double lo, double hi) { return lo > -kInf || hi < kInf; }
 
@@ -924,7 +917,7 @@ ObcaNlpSummary ObcaIpoptSolver::Solve(const ObcaNlpProblem& problem,
     }
     Ipopt::ApplicationReturnStatus status;
     {
-      std::lock_guard lock(NlpMutex());
+      std::lock_guard lock(IpoptProcessLock());  // shared with the QP backend
       if (!options.output_file.empty() && options.output_file != impl_->output_file_open) {
         impl_->app->OpenOutputFile(options.output_file,
                                    static_cast<Ipopt::EJournalLevel>(options.file_print_level));

@@ -29,13 +29,6 @@ constexpr double kIpoptInf = 1e20;
 
 double ToIpopt(double bound) { return std::clamp(bound, -kIpoptInf, kIpoptInf); }
 
-/// IPOPT 3.11's MUMPS interface keeps static state (an MPI instance counter): one solve at a
-/// time per process.
-std::mutex& IpoptMutex() {
-  static std::mutex mutex;
-  return mutex;
-}
-
 /// Indices of the NLP's variables and constraints. Depends only on the problem's sizes and on
 /// which bounds are finite and which rows soft, summarised in `signature`.
 struct Layout {
@@ -906,7 +899,7 @@ QpSummary IpoptQpSolver::Impl::Solve(const OcpQp& qp, const QpSolverOptions& opt
                                       std::chrono::duration<double>(options.time_budget_s));
     }
     {
-      std::lock_guard lock(IpoptMutex());
+      std::lock_guard lock(IpoptProcessLock());
       status = app->OptimizeTNLP(tnlp_ref);
     }
     ran_ipopt = true;
@@ -961,6 +954,11 @@ QpSummary IpoptQpSolver::Impl::Solve(const OcpQp& qp, const QpSolverOptions& opt
   previous = *solution;
   has_previous = true;
   return summary;
+}
+
+std::mutex& IpoptProcessLock() {
+  static std::mutex mutex;
+  return mutex;
 }
 
 }  // namespace swarmpc

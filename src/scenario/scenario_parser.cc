@@ -664,7 +664,8 @@ const std::vector<ControllerKey>& ControllerKeys() {
          if (const YAML::Node* sides = m.Find("sides")) {
            const long long n = ctx.Integer(*sides, m.Key("sides"));
            if (n < 3 || n > 64) {
-             ctx.Fail(*sides, m.Key("sides"), "must be an integer in 3..64, got " + std::to_string(n));
+             ctx.Fail(*sides, m.Key("sides"),
+                      "must be an integer in 3..64, got " + std::to_string(n));
            }
            s->centralized.prism_sides = static_cast<int>(n);
          }

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include "swarmpc/qp/qp_solver.h"
@@ -77,5 +78,10 @@ class IpoptQpSolver final : public QpSolver {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// IPOPT 3.11's MUMPS interface keeps static state (an MPI instance counter): one IPOPT solve at
+/// a time per process. Every IPOPT user in swarmpc (this backend, the OBCA NLP) holds this lock
+/// around its IpoptApplication calls.
+std::mutex& IpoptProcessLock();
 
 }  // namespace swarmpc

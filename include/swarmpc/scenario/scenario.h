@@ -78,22 +78,22 @@ struct CentralizedSpec {
   /// `sqp`: per-drone sequential convex QPs on the QP backend `ControllerSpec::solver` (fast
   /// path); `ipopt`: problem (3.6) as one IPOPT NLP. `centralized-joint` always uses IPOPT.
   std::string method = "sqp";
-  int sqp_iterations = 3;       ///< SQP iterations per control step, ≥ 1
-  double sqp_tolerance = 1e-3;  ///< [m] stop when no predicted position moves more, > 0
-  double obstacle_margin = 0.2;  ///< [m] ≥ 0, added to the body radius
-  double agent_margin = 0.25;    ///< [m] ≥ 0, distance kept from neighbours' prisms
-  int prism_sides = 8;           ///< downwash prism: regular n-gon, n ≥ 3
-  double prism_radius = 0.5;     ///< [m] > 0, circumradius of the n-gon
+  int sqp_iterations = 3;          ///< SQP iterations per control step, ≥ 1
+  double sqp_tolerance = 1e-3;     ///< [m] stop when no predicted position moves more, > 0
+  double obstacle_margin = 0.2;    ///< [m] ≥ 0, added to the body radius
+  double agent_margin = 0.25;      ///< [m] ≥ 0, distance kept from neighbours' prisms
+  int prism_sides = 8;             ///< downwash prism: regular n-gon, n ≥ 3
+  double prism_radius = 0.5;       ///< [m] > 0, circumradius of the n-gon
   double prism_half_height = 1.0;  ///< [m] > 0, the prism spans ±half_height about the drone
-  double collision_l2 = 1e4;     ///< penalty ½ w s² on a keep-out violation s [m], ≥ 0
-  double collision_l1 = 1e3;     ///< penalty w s, ≥ 0 (exact once larger than the multiplier)
+  double collision_l2 = 1e4;       ///< penalty ½ w s² on a keep-out violation s [m], ≥ 0
+  double collision_l1 = 1e3;       ///< penalty w s, ≥ 0 (exact once larger than the multiplier)
 };
 
 /// Controller settings shared by the controller types.
 struct ControllerSpec {
-  std::string type = "tracking";  ///< "tracking" (others arrive with later controllers)
-  double dt = 0.1;                ///< control period [s], a multiple of the physics step
-  int horizon = 20;               ///< prediction steps T ≥ 1
+  std::string type = "tracking";   ///< "tracking" (others arrive with later controllers)
+  double dt = 0.1;                 ///< control period [s], a multiple of the physics step
+  int horizon = 20;                ///< prediction steps T ≥ 1
   std::string solver = "riccati";  ///< QP backend by name (`MakeQpSolver`)
   Discretization discretization = Discretization::kZeroOrderHold;
   /// Stage cost (2.9): diag(Q) over the 12 states, diag(R) over the 4 inputs.

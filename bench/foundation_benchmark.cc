@@ -34,9 +34,12 @@ void BM_SafetyCheck(benchmark::State& state) {
 }
 BENCHMARK(BM_SafetyCheck)->Arg(6)->Arg(32)->Arg(128);
 
-void BM_TrackingMpcIpopt(benchmark::State& state) {
+/// One tracking MPC step per benchmark iteration on backend `solver`, closed loop on the linear
+/// model (the flight restarts at the goal, so cold-ish and warm solves mix).
+void TrackingMpcSteps(benchmark::State& state, const char* solver) {
   TrackingMpcOptions options;
   options.horizon = static_cast<int>(state.range(0));
+  options.solver = solver;
   TrackingMpc mpc(FireflyParams(), options);
   const DiscreteLinearModel& m = mpc.model();
   State x = State::Zero();
@@ -47,6 +50,9 @@ void BM_TrackingMpcIpopt(benchmark::State& state) {
     if ((x.head<3>() - goal).norm() < 0.05) x = State::Zero();  // restart the flight
   }
 }
+void BM_TrackingMpcRiccati(benchmark::State& state) { TrackingMpcSteps(state, "riccati"); }
+void BM_TrackingMpcIpopt(benchmark::State& state) { TrackingMpcSteps(state, "ipopt"); }
+BENCHMARK(BM_TrackingMpcRiccati)->Arg(10)->Arg(20)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_TrackingMpcIpopt)->Arg(10)->Arg(20)->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -18,7 +18,7 @@ struct RiccatiQpSolverSettings {
   /// near the central path instead of on the boundary.
   double warm_push = 1e-2;
   /// Warm start: complementarity the multipliers are centred at (z = max(z_prev, μ0/t)).
-  double warm_mu = 1e-4;
+  double warm_mu = 1e-2;
   /// Cold start: initial slacks and multipliers.
   double cold_init = 1.0;
   /// Diagonal regularisation added to the input block of every Riccati stage (keeps R̃ PD

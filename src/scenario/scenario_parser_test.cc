@@ -686,7 +686,7 @@ TEST(BuiltinScenariosTest, BuiltinsHaveTheStatedGeometry) {
   for (const char* name : {"hexagon-swap", "rectangle-swap", "head-on", "triangle-teams"}) {
     SCOPED_TRACE(name);
     const Scenario s = LoadScenario(name);
-    EXPECT_EQ(s.controller.type, "orca-mpc");
+    EXPECT_EQ(s.controller.type, "centralized");
     EXPECT_GE(s.agents.size(), 4u);
     for (const AgentSpec& a : s.agents) {
       EXPECT_TRUE(std::any_of(s.agents.begin(), s.agents.end(), [&](const AgentSpec& b) {

@@ -667,22 +667,6 @@ void ObcaNlpEvaluator::ShiftRows(Eigen::VectorXd* y) const {
 
 // --- IPOPT --------------------------------------------------------------------------------------
 
-const char* ToString(NlpStatus status) {
-  switch (status) {
-    case NlpStatus::kSolved:
-      return "solved";
-    case NlpStatus::kMaxIterations:
-      return "max_iterations";
-    case NlpStatus::kInfeasible:
-      return "infeasible";
-    case NlpStatus::kTimeBudgetExceeded:
-      return "time_budget_exceeded";
-    case NlpStatus::kNumericalError:
-      return "numerical_error";
-  }
-  return "unknown";
-}
-
 std::string ObcaNlpSummary::BriefReport() const {
   char buffer[320];
   std::snprintf(buffer, sizeof(buffer),

@@ -43,8 +43,7 @@ struct RiccatiQpSolver::Workspace {
     // Residuals: stationarity (x and u parts), dynamics; Newton right-hand side.
     VectorXd rx, ru, rdyn, gx, gu;
     // Barrier-augmented Hessian blocks, dynamics [A B], Riccati factors.
-    MatrixXd Qb, Sb, Rb, DC, DD, AB, PAB, M, Lr, K, P;
-    VectorXd dg;  // effective diagonal of the general rows
+    MatrixXd Qb, Sb, Rb, AB, PAB, M, Lr, K, P;
     VectorXd p, kk, pc, re, tmp_x, tmp_u;
     // General rows as sparse lists (rebuilt from C, D every solve; capacity set at setup):
     // row i's entries are g_col/g_val[g_begin[i] .. g_begin[i+1]), column c < nx is x_c,
@@ -559,15 +558,12 @@ void Setup(const OcpQp& qp, Workspace* w) {
     s.Qb = MatrixXd::Zero(s.nx, s.nx);
     s.Sb = MatrixXd::Zero(s.nu, s.nx);
     s.Rb = MatrixXd::Zero(s.nu, s.nu);
-    s.DC = MatrixXd::Zero(s.ng, s.nx);
-    s.DD = MatrixXd::Zero(s.ng, s.nu);
     s.AB = MatrixXd::Zero(s.nxn, s.nx + s.nu);
     s.PAB = MatrixXd::Zero(s.nxn, s.nx + s.nu);
     s.M = MatrixXd::Zero(s.nx + s.nu, s.nx + s.nu);
     s.Lr = MatrixXd::Zero(s.nu, s.nu);
     s.K = MatrixXd::Zero(s.nu, s.nx);
     s.P = MatrixXd::Zero(s.nx, s.nx);
-    s.dg = VectorXd::Zero(s.ng);
     s.p = VectorXd::Zero(s.nx);
     s.kk = VectorXd::Zero(s.nu);
     s.pc = VectorXd::Zero(s.nxn);

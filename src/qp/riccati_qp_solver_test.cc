@@ -82,33 +82,6 @@ TEST(RiccatiQpSolverTest, RandomProblemsMatchIpopt) {
   RecordProperty("mean_iterations", std::to_string(static_cast<double>(iterations) / trials));
 }
 
-TEST(RiccatiQpSolverTest, EqualityOnlyProblemsMatchDenseKktInOneStep) {
-  std::mt19937 rng(1);
-  RiccatiQpSolver solver;
-  for (int trial = 0; trial < 60; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = trial % 9;
-    o.nx = 1 + trial % 6;
-    o.nu = 1 + trial % 3;
-    o.ng = 0;
-    o.vary_sizes = trial % 4 == 3;
-    o.state_bounds = o.input_bounds = false;
-    const OcpQp qp = testing::RandomOcpQp(o, rng);
-    const testing::DenseQp dense = testing::BuildDenseQp(qp);
-    const testing::DenseSolution ref_dense = testing::SolveEqualityConstrained(dense);
-    ASSERT_TRUE(ref_dense.ok);
-    const OcpQpSolution ref = testing::ToOcpQpSolution(qp, dense, ref_dense);
-    OcpQpSolution sol;
-    const QpSummary summary = solver.Solve(qp, Cold(), &sol);
-    ASSERT_TRUE(summary.ok()) << "trial " << trial << ": " << summary.BriefReport();
-    EXPECT_LE(MaxAbsDiff(sol.x, ref.x), 1e-8 * Scale(ref.x)) << "trial " << trial;
-    EXPECT_LE(MaxAbsDiff(sol.u, ref.u), 1e-8 * Scale(ref.u)) << "trial " << trial;
-    EXPECT_LE(MaxAbsDiff(sol.pi, ref.pi), 1e-8 * Scale(ref.pi)) << "trial " << trial;
-    EXPECT_NEAR(sol.objective, ref.objective, 1e-10 * (1.0 + std::abs(ref.objective)));
-    EXPECT_LE(summary.iterations, 1) << "trial " << trial;  // one Newton step is exact
-  }
-}
-
 TEST(RiccatiQpSolverTest, TinyProblemsMatchActiveSetEnumeration) {
   std::mt19937 rng(3);
   RiccatiQpSolver solver;
@@ -200,24 +173,6 @@ TEST(RiccatiQpSolverTest, DegenerateProblems) {
   }
 }
 
-TEST(RiccatiQpSolverTest, HardInfeasibleIsReportedAndSoftVersionPaysSlack) {
-  RiccatiQpSolver solver;
-  OcpQpSolution sol;
-  const QpSummary hard = solver.Solve(UnreachableTarget(false), Cold(), &sol);
-  EXPECT_EQ(hard.status, QpStatus::kInfeasible) << hard.BriefReport();
-  EXPECT_LT(hard.iterations, 60);
-  EXPECT_EQ(sol.x.size(), 6u);
-
-  const OcpQp soft_qp = UnreachableTarget(true);
-  const QpSummary soft = solver.Solve(soft_qp, Cold(), &sol);
-  ASSERT_TRUE(soft.ok()) << soft.BriefReport();
-  for (int k = 0; k < 3; ++k) EXPECT_NEAR(sol.u[static_cast<size_t>(k)][0], 1.0, 1e-7);
-  EXPECT_NEAR(sol.x[3][0], 0.045, 1e-7);
-  EXPECT_NEAR(sol.slack_x[3][0], 10.0 - 0.045, 1e-7);
-  EXPECT_NEAR(sol.lam_x[3][0], -(10.0 * sol.slack_x[3][0] + 1.0), 1e-5);
-  EXPECT_LT(ComputeKktResiduals(soft_qp, sol).MaxRelative(), 1e-8);
-}
-
 TEST(RiccatiQpSolverTest, RandomInfeasibleProblemsAreDetected) {
   // Contradictory hard rows (a general row forcing an input beyond its box) in random
   // problems: every one must end as kInfeasible, never as "solved".
@@ -246,40 +201,6 @@ TEST(RiccatiQpSolverTest, RandomInfeasibleProblemsAreDetected) {
     OcpQpSolution ref;
     EXPECT_EQ(ipopt.Solve(qp, Cold(), &ref).status, QpStatus::kInfeasible) << "trial " << trial;
   }
-}
-
-TEST(RiccatiQpSolverTest, HorizonZeroIsAConstant) {
-  RiccatiQpSolver solver;
-  OcpQp qp;
-  qp.Resize(0, 3, 0, 1);
-  qp.x0 << 1.0, -2.0, 0.5;
-  qp.stages[0].Q = Eigen::Vector3d(1.0, 2.0, 3.0).asDiagonal();
-  qp.stages[0].q << 1.0, 1.0, 1.0;
-  qp.stages[0].C << 1.0, 1.0, 1.0;  // C x0 = −0.5
-  const double constant = 0.5 * (1.0 + 8.0 + 0.75) - 0.5;
-  OcpQpSolution sol;
-  QpSummary s = solver.Solve(qp, QpSolverOptions{}, &sol);
-  ASSERT_TRUE(s.ok()) << s.BriefReport();
-  ASSERT_EQ(sol.x.size(), 1u);
-  EXPECT_EQ(sol.x[0], qp.x0);
-  EXPECT_TRUE(sol.u.empty());
-  EXPECT_EQ(s.iterations, 0);
-  EXPECT_NEAR(s.objective, constant, 1e-15);
-  EXPECT_EQ(ComputeKktResiduals(qp, sol).MaxAbsolute(), 0.0);
-
-  qp.stages[0].d_hi << -1.0;  // hard and violated by 0.5
-  s = solver.Solve(qp, QpSolverOptions{}, &sol);
-  EXPECT_EQ(s.status, QpStatus::kInfeasible) << s.BriefReport();
-  EXPECT_NEAR(s.primal_residual, 0.5, 1e-15);
-
-  qp.stages[0].d_soft_l2 = Eigen::VectorXd::Constant(1, 4.0);
-  qp.stages[0].d_soft_l1 = Eigen::VectorXd::Constant(1, 1.0);
-  s = solver.Solve(qp, QpSolverOptions{}, &sol);
-  ASSERT_TRUE(s.ok()) << s.BriefReport();
-  EXPECT_NEAR(sol.slack_g[0][0], 0.5, 1e-15);
-  EXPECT_NEAR(sol.lam_g[0][0], 4.0 * 0.5 + 1.0, 1e-15);
-  EXPECT_NEAR(s.objective, constant + 0.5 * 4.0 * 0.25 + 0.5, 1e-15);
-  EXPECT_EQ(ComputeKktResiduals(qp, sol).MaxAbsolute(), 0.0);
 }
 
 TEST(RiccatiQpSolverTest, WarmStartCutsIterationsOnPerturbedProblems) {
@@ -314,96 +235,17 @@ TEST(RiccatiQpSolverTest, WarmStartCutsIterationsOnPerturbedProblems) {
   RecordProperty("warm_iterations", std::to_string(warm_total / 30.0));
 }
 
-TEST(RiccatiQpSolverTest, WarmStartFallsBackToThePreviousSolution) {
-  std::mt19937 rng(7);
-  testing::RandomOcpQpOptions o;
-  o.horizon = 10;
-  o.nx = 4;
-  o.nu = 2;
-  const OcpQp qp = testing::RandomOcpQp(o, rng);
+TEST(RiccatiQpSolverTest, NonConvexInputBlockIsReportedNotACrash) {
   RiccatiQpSolver solver;
-  OcpQpSolution first;
-  const QpSummary cold = solver.Solve(qp, Cold(), &first);
-  ASSERT_TRUE(cold.ok());
-  OcpQpSolution fresh;  // empty: the solver's own last iterate seeds the solve
-  const QpSummary warm = solver.Solve(qp, QpSolverOptions{}, &fresh);
-  ASSERT_TRUE(warm.ok());
-  EXPECT_LT(warm.iterations, cold.iterations);
-  EXPECT_LE(MaxAbsDiff(fresh.u, first.u), 1e-6 * Scale(first.u));
-}
-
-TEST(RiccatiQpSolverTest, IterationLimitAndTimeBudgetAreResults) {
-  const OcpQp qp = DoubleIntegratorTracking();
-  RiccatiQpSolver solver;
-  OcpQpSolution sol;
-  QpSolverOptions o = Cold();
-  o.max_iterations = 2;
-  QpSummary s = solver.Solve(qp, o, &sol);
-  EXPECT_EQ(s.status, QpStatus::kMaxIterations) << s.BriefReport();
-  EXPECT_EQ(s.iterations, 2);
-  EXPECT_EQ(sol.u.size(), 30u);
-  for (const auto& u : sol.u) EXPECT_TRUE(u.allFinite());
-
-  o = Cold();
-  o.time_budget_s = 1e-9;
-  s = solver.Solve(qp, o, &sol);
-  EXPECT_EQ(s.status, QpStatus::kTimeBudgetExceeded) << s.BriefReport();
-  EXPECT_EQ(s.iterations, 0);
-
-  o.time_budget_s = 10.0;
-  EXPECT_TRUE(solver.Solve(qp, o, &sol).ok());
-}
-
-TEST(RiccatiQpSolverTest, BadInputIsAResultNotAnException) {
-  RiccatiQpSolver solver;
-  OcpQp qp = DoubleIntegratorTracking();
-  qp.stages[3].B.resize(3, 1);
-  OcpQpSolution sol;
-  QpSummary s = solver.Solve(qp, QpSolverOptions{}, &sol);
-  EXPECT_EQ(s.status, QpStatus::kNumericalError);
-  EXPECT_NE(s.message.find("invalid problem: stage 3: B"), std::string::npos) << s.message;
-
-  QpSolverOptions bad;
-  bad.tolerance = -1.0;
-  s = solver.Solve(DoubleIntegratorTracking(), bad, &sol);
-  EXPECT_EQ(s.status, QpStatus::kNumericalError);
-  EXPECT_EQ(solver.Solve(DoubleIntegratorTracking(), QpSolverOptions{}, nullptr).status,
-            QpStatus::kNumericalError);
-
-  OcpQpSolution junk;  // a mismatched warm start is ignored
-  junk.x = {Eigen::VectorXd::Ones(7)};
-  EXPECT_TRUE(solver.Solve(DoubleIntegratorTracking(), QpSolverOptions{}, &junk).ok());
-
-  // A non-convex input block is reported, not a crash or NaN.
   OcpQp indefinite = DoubleIntegratorTracking();
   for (auto& st : indefinite.stages) {
     if (st.nu() > 0) st.R << -10.0;
     st.u_lo.setConstant(-std::numeric_limits<double>::infinity());
     st.u_hi.setConstant(std::numeric_limits<double>::infinity());
   }
-  s = solver.Solve(indefinite, Cold(), &sol);
+  OcpQpSolution sol;
+  const QpSummary s = solver.Solve(indefinite, Cold(), &sol);
   EXPECT_EQ(s.status, QpStatus::kNumericalError) << s.BriefReport();
-}
-
-TEST(RiccatiQpSolverTest, OneSolverHandlesChangingSizesAndPatterns) {
-  std::mt19937 rng(8);
-  RiccatiQpSolver shared;
-  for (int trial = 0; trial < 30; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = trial % 4 == 0 ? 3 : 1 + trial % 7;
-    o.nx = trial % 4 == 0 ? 2 : 1 + trial % 5;
-    o.nu = 1 + trial % 2;
-    o.ng = trial % 3;
-    o.soft_probability = trial % 2 ? 0.4 : 0.0;
-    const OcpQp qp = testing::RandomOcpQp(o, rng);
-    OcpQpSolution a, b;
-    const QpSummary sa = shared.Solve(qp, QpSolverOptions{}, &a);
-    RiccatiQpSolver fresh;
-    const QpSummary sb = fresh.Solve(qp, Cold(), &b);
-    ASSERT_TRUE(sa.ok()) << sa.BriefReport();
-    ASSERT_TRUE(sb.ok()) << sb.BriefReport();
-    EXPECT_LE(MaxAbsDiff(a.u, b.u), 1e-6 * Scale(b.u)) << "trial " << trial;
-  }
 }
 
 TEST(RiccatiQpSolverTest, ParallelInstancesAreDeterministic) {

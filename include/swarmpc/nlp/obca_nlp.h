@@ -10,6 +10,7 @@
 #include "swarmpc/common/types.h"
 #include "swarmpc/geometry/polytope.h"
 #include "swarmpc/qp/ocp_qp.h"
+#include "swarmpc/qp/qp_solver.h"
 
 namespace swarmpc {
 
@@ -165,14 +166,9 @@ struct ObcaIpoptOptions {
   int file_print_level = 5;
 };
 
-enum class NlpStatus {
-  kSolved,
-  kMaxIterations,
-  kInfeasible,
-  kTimeBudgetExceeded,
-  kNumericalError,
-};
-const char* ToString(NlpStatus status);
+/// How an NLP solve ended: the same outcomes as a QP solve (solved, iteration limit,
+/// infeasible, time budget, numerical error), with the same `ToString`.
+using NlpStatus = QpStatus;
 
 struct ObcaNlpSummary {
   NlpStatus status = NlpStatus::kNumericalError;

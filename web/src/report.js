@@ -139,97 +139,239 @@ const span = Math.max(size.x, size.y, size.z, 2);
   scene.add(axes);
 }
 
-// Obstacles: convex polytopes as solids with their edges.
+// Obstacles: convex polytopes as solids with their edges (all edges in one buffer).
 // Lambert shading: cheap per pixel, which software rasterisers need.
 const obstacleMaterial = new THREE.MeshLambertMaterial({
   color: 0x7a889c, transparent: true, opacity: 0.88,
   polygonOffset: true, polygonOffsetFactor: 1, polygonOffsetUnits: 1,
 });
-for (const o of data.world.obstacles) {
-  const tri = [];
-  for (const f of o.faces) {
-    for (let k = 1; k + 1 < f.length; ++k) tri.push(...o.vertices[f[0]], ...o.vertices[f[k]], ...o.vertices[f[k + 1]]);
+{
+  const edges = [];
+  for (const o of data.world.obstacles) {
+    const tri = [];
+    for (const f of o.faces) {
+      for (let k = 1; k + 1 < f.length; ++k) tri.push(...o.vertices[f[0]], ...o.vertices[f[k]], ...o.vertices[f[k + 1]]);
+    }
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.Float32BufferAttribute(tri, 3));
+    g.computeVertexNormals();
+    const mesh = new THREE.Mesh(g, obstacleMaterial);
+    mesh.name = 'obstacle';
+    scene.add(mesh);
+    edges.push(...new THREE.EdgesGeometry(g, 20).attributes.position.array);
   }
-  const g = new THREE.BufferGeometry();
-  g.setAttribute('position', new THREE.Float32BufferAttribute(tri, 3));
-  g.computeVertexNormals();
-  const mesh = new THREE.Mesh(g, obstacleMaterial);
-  mesh.name = 'obstacle';
-  scene.add(mesh);
-  scene.add(new THREE.LineSegments(new THREE.EdgesGeometry(g, 20), new THREE.LineBasicMaterial({ color: 0x3c4452 })));
+  if (edges.length) {
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.Float32BufferAttribute(edges, 3));
+    const lines = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color: 0x3c4452 }));
+    lines.name = 'obstacle-edges';
+    scene.add(lines);
+  }
 }
 
-function shapeGeometry(shape) {
+// Spheres are tessellated for their size on screen, `segments` around: the silhouette within
+// half a pixel of the true circle, up to a cap (`maxSegments`, the page's fixed tessellation
+// before: 20 for safety shapes, 12 for drone bodies). Software rasterisers pay per triangle even
+// when a sphere covers a few pixels: in the default view of a 32-drone swarm, 20×14-segment
+// safety spheres cost about as much as the rest of the scene; there they get 8×6.
+const SPHERE_SEGMENTS = [6, 8, 12, 16, 20];
+function sphereSegments(radiusPx, maxSegments) {
+  const needed = radiusPx > 0.5 ? Math.PI / Math.acos(1 - 0.5 / radiusPx) : 0;
+  return SPHERE_SEGMENTS.find((n) => n >= needed && n <= maxSegments) ?? maxSegments;
+}
+const sphereGeometry = (radius, segments) => new THREE.SphereGeometry(radius, segments, Math.max(4, Math.round(0.7 * segments)));
+const shapeRadius = (shape) => (shape.type === 'ellipsoid' ? Math.max(...shape.radii) : shape.radius);
+
+function shapeGeometry(shape, segments) {
   if (shape.type === 'prism') {
     const g = new THREE.CylinderGeometry(shape.radius, shape.radius, 2 * shape.half_height, shape.sides, 1);
     g.rotateX(Math.PI / 2);
     return g;
   }
-  const g = new THREE.SphereGeometry(1, 20, 14);
+  const g = sphereGeometry(1, segments);
   if (shape.type === 'ellipsoid') g.scale(...shape.radii);
   else g.scale(shape.radius, shape.radius, shape.radius);
   return g;
 }
 
-// Drones, goals, trails and horizons. Instanced meshes and merged line buffers keep the draw
-// calls few (about one per drone, for its trail), which software renderers need.
+// Drones, goals, trails and horizons: one draw call per layer for the whole swarm. The drone
+// bodies and safety shapes are merged meshes, one part per drone: every vertex carries its
+// drone's index and the vertex shader offsets it by that drone's current position, read from a
+// float texture of one texel per drone, the only data uploaded per frame.
 const droneGroup = new THREE.Group();
 droneGroup.name = 'drones';
 scene.add(droneGroup);
 const colors = data.agents.map((a) => new THREE.Color(a.color));
 const dronePositionsNow = data.agents.map(() => new THREE.Vector3());
-const matrix = new THREE.Matrix4();
-const coreMesh = new THREE.InstancedMesh(new THREE.SphereGeometry(1, 12, 8), new THREE.MeshLambertMaterial(), Math.max(1, N));
-coreMesh.count = N;
-coreMesh.name = 'drone-cores';
-coreMesh.frustumCulled = false;
-const coreScale = data.agents.map((a) => {
-  const r = a.shape.type === 'sphere' ? a.shape.radius : 0.2;
-  return Math.max(0.04, Math.min(0.1, r * 0.35));
-});
-colors.forEach((c, i) => coreMesh.setColorAt(i, c));
-droneGroup.add(coreMesh);
-// Safety shapes: one instanced mesh per distinct shape.
-const hullMeshes = [];
-{
-  const byShape = new Map();
-  data.agents.forEach((a, i) => {
-    const key = JSON.stringify(a.shape);
-    if (!byShape.has(key)) byShape.set(key, { shape: a.shape, agents: [] });
-    byShape.get(key).agents.push(i);
+const droneTexWidth = Math.max(1, Math.min(N, 1024));
+const droneTexData = new Float32Array(droneTexWidth * Math.max(1, Math.ceil(N / droneTexWidth)) * 4);
+const droneTexture = new THREE.DataTexture(droneTexData, droneTexWidth, droneTexData.length / 4 / droneTexWidth, THREE.RGBAFormat, THREE.FloatType);
+droneTexture.needsUpdate = true;
+/** Makes `material` draw each vertex offset by the position of drone `agent` (an attribute). */
+function followDrones(material) {
+  material.onBeforeCompile = (shader) => {
+    shader.uniforms.dronePositions = { value: droneTexture };
+    shader.vertexShader = shader.vertexShader
+      .replace('void main() {', 'attribute float agent;\nuniform highp sampler2D dronePositions;\nvoid main() {')
+      .replace('#include <begin_vertex>', `#include <begin_vertex>
+        int droneIndex = int(agent + 0.5);
+        transformed += texelFetch(dronePositions, ivec2(droneIndex % ${droneTexWidth}, droneIndex / ${droneTexWidth}), 0).xyz;`);
+  };
+  return material;
+}
+/** One geometry: `geometryOf(i)` for every drone i, with per-vertex drone index and colour. */
+function swarmGeometry(geometryOf) {
+  const parts = data.agents.map((_, i) => geometryOf(i));
+  const vertices = parts.reduce((n, g) => n + g.attributes.position.count, 0);
+  const position = new Float32Array(3 * vertices), normal = new Float32Array(3 * vertices);
+  const color = new Float32Array(3 * vertices), agent = new Float32Array(vertices);
+  const index = [];
+  let v = 0;
+  parts.forEach((g, i) => {
+    const n = g.attributes.position.count;
+    position.set(g.attributes.position.array, 3 * v);
+    normal.set(g.attributes.normal.array, 3 * v);
+    for (let j = v; j < v + n; ++j) {
+      colors[i].toArray(color, 3 * j);
+      agent[j] = i;
+    }
+    if (g.index) for (const j of g.index.array) index.push(v + j);
+    else for (let j = 0; j < n; ++j) index.push(v + j);
+    v += n;
   });
-  for (const { shape, agents } of byShape.values()) {
-    const mesh = new THREE.InstancedMesh(
-      shapeGeometry(shape),
-      new THREE.MeshLambertMaterial({ transparent: true, opacity: 0.28, depthWrite: false }),
-      agents.length,
-    );
-    mesh.name = 'drone-shapes';
-    mesh.frustumCulled = false;
-    agents.forEach((i, j) => mesh.setColorAt(j, colors[i]));
-    hullMeshes.push({ mesh, agents });
-    droneGroup.add(mesh);
-  }
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.BufferAttribute(position, 3));
+  g.setAttribute('normal', new THREE.BufferAttribute(normal, 3));
+  g.setAttribute('color', new THREE.BufferAttribute(color, 3));
+  g.setAttribute('agent', new THREE.BufferAttribute(agent, 1));
+  g.setIndex(index);
+  return g;
+}
+/**
+ * A merged mesh of one part per drone, `partOf(i, segments)`, following the drones. Its spheres
+ * (the largest `radius` metres) are re-tessellated, up to `maxSegments`, when their size on
+ * screen changes: fit(pixels per metre at the nearest drone). Each tessellation is built once.
+ */
+function swarmMesh(name, partOf, radius, maxSegments, material) {
+  const levels = new Map();
+  const mesh = new THREE.Mesh(new THREE.BufferGeometry(), followDrones(material));
+  mesh.name = name;
+  mesh.frustumCulled = false;
+  mesh.userData.fit = (pxPerMetre) => {
+    const segments = sphereSegments(radius * pxPerMetre, maxSegments);
+    if (mesh.userData.segments === segments) return;
+    if (!levels.has(segments)) levels.set(segments, swarmGeometry((i) => partOf(i, segments)));
+    mesh.geometry = levels.get(segments);
+    mesh.userData.segments = segments;
+  };
+  droneGroup.add(mesh);
+  return mesh;
+}
+const coreRadius = data.agents.map((a) => Math.max(0.04, Math.min(0.1, (a.shape.type === 'sphere' ? a.shape.radius : 0.2) * 0.35)));
+const maxShapeRadius = Math.max(0, ...data.agents.map((a) => shapeRadius(a.shape)));
+const coreMesh = swarmMesh('drone-cores', (i, segments) => sphereGeometry(coreRadius[i], segments), Math.max(0, ...coreRadius), 12,
+  new THREE.MeshLambertMaterial({ vertexColors: true }));
+// Safety shapes: translucent, so drawn after the opaque scene and not writing depth.
+const shapeMesh = (() => {
+  const parts = new Map();
+  const partOf = (i, segments) => {
+    const key = JSON.stringify(data.agents[i].shape) + segments;
+    if (!parts.has(key)) parts.set(key, shapeGeometry(data.agents[i].shape, segments));
+    return parts.get(key);
+  };
+  return swarmMesh('drone-shapes', partOf, maxShapeRadius, 20,
+    new THREE.MeshLambertMaterial({ vertexColors: true, transparent: true, opacity: 0.28, depthWrite: false }));
+})();
+/** Tessellates the drone meshes for the nearest drone's size on screen. */
+function fitTessellation() {
+  let d2 = Infinity;
+  for (const p of dronePositionsNow) d2 = Math.min(d2, p.distanceToSquared(camera.position));
+  const d = Math.max(camera.near, Math.sqrt(d2) - maxShapeRadius);
+  const pxPerMetre = renderer.domElement.height / 2 / Math.tan(THREE.MathUtils.degToRad(camera.fov) / 2) / d;
+  coreMesh.userData.fit(pxPerMetre);
+  shapeMesh.userData.fit(pxPerMetre);
 }
 {
-  const goals = new THREE.InstancedMesh(new THREE.OctahedronGeometry(0.12), new THREE.MeshBasicMaterial({ wireframe: true }), Math.max(1, N));
-  goals.count = N;
+  // Goals: wireframe octahedra, static.
+  const octahedron = new THREE.WireframeGeometry(new THREE.OctahedronGeometry(0.12)).attributes.position.array;
+  const position = new Float32Array(N * octahedron.length), color = new Float32Array(position.length);
   data.agents.forEach((a, i) => {
-    goals.setMatrixAt(i, matrix.makeTranslation(a.goal[0], a.goal[1], a.goal[2]));
-    goals.setColorAt(i, colors[i]);
+    for (let j = 0; j < octahedron.length; j += 3) {
+      const o = i * octahedron.length + j;
+      for (let c = 0; c < 3; ++c) position[o + c] = octahedron[j + c] + a.goal[c];
+      colors[i].toArray(color, o);
+    }
   });
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.BufferAttribute(position, 3));
+  g.setAttribute('color', new THREE.BufferAttribute(color, 3));
+  const goals = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ vertexColors: true }));
+  goals.name = 'goals';
   scene.add(goals);
 }
-const trails = data.agents.map((a, i) => {
-  const trailPositions = new Float32Array(K * 3);
-  for (let k = 0; k < K; ++k) for (let c = 0; c < 3; ++c) trailPositions[3 * k + c] = pos[(k * N + i) * 3 + c];
-  const g = new THREE.BufferGeometry();
-  g.setAttribute('position', new THREE.BufferAttribute(trailPositions, 3));
-  const trail = new THREE.Line(g, new THREE.LineBasicMaterial({ color: colors[i], transparent: true, opacity: 0.75 }));
-  trail.frustumCulled = false;
-  scene.add(trail);
-  return trail;
-});
+// Trails. Each drone's path is simplified first: every recorded position stays within
+// TRAIL_TOLERANCE of the drawn polyline (invisible at any useful zoom), which collapses hovering
+// and straight stretches; software rasterisers pay per segment, and a 60 s run of 32 drones
+// has 19 000. All drones' segments then go into one buffer ordered by the tick they end at, so
+// the trails up to tick k are a prefix of it (a draw range, uploaded once). The first N segments
+// are the drones' tips: from the last kept position to the position at tick k, rewritten when k
+// changes, so a trail ends where the unsimplified one would.
+const TRAIL_TOLERANCE = 0.001; // m
+const TRAIL_MAX_SPAN = 64; // ticks per simplified segment, bounding the simplification's cost
+const trailKept = []; // per drone: the kept ticks, increasing, from 0 to K - 1
+const trailSegmentsUpTo = new Uint32Array(Math.max(1, K)); // simplified segments ending at ticks <= k
+const trailGeometry = new THREE.BufferGeometry();
+{
+  const p = (k, i) => (k * N + i) * 3;
+  // Whether every position strictly between ticks a and b lies within the tolerance of the chord.
+  const fits = (i, a, b) => {
+    const pa = p(a, i), pb = p(b, i);
+    const dx = pos[pb] - pos[pa], dy = pos[pb + 1] - pos[pa + 1], dz = pos[pb + 2] - pos[pa + 2];
+    const len2 = dx * dx + dy * dy + dz * dz;
+    for (let k = a + 1; k < b; ++k) {
+      const q = p(k, i);
+      const ex = pos[q] - pos[pa], ey = pos[q + 1] - pos[pa + 1], ez = pos[q + 2] - pos[pa + 2];
+      const s = len2 > 0 ? Math.max(0, Math.min(1, (ex * dx + ey * dy + ez * dz) / len2)) : 0;
+      const fx = ex - s * dx, fy = ey - s * dy, fz = ez - s * dz;
+      if (fx * fx + fy * fy + fz * fz > TRAIL_TOLERANCE * TRAIL_TOLERANCE) return false;
+    }
+    return true;
+  };
+  const endingAt = new Uint32Array(Math.max(1, K));
+  for (let i = 0; i < N; ++i) {
+    const kept = [0];
+    for (let a = 0; a + 1 < K;) {
+      let b = a + 1;
+      while (b + 1 < K && b + 1 - a <= TRAIL_MAX_SPAN && fits(i, a, b + 1)) ++b;
+      kept.push(b);
+      ++endingAt[b];
+      a = b;
+    }
+    trailKept.push(kept);
+  }
+  for (let k = 0, n = 0; k < K; ++k) trailSegmentsUpTo[k] = n += endingAt[k];
+  const total = N + (K > 0 ? trailSegmentsUpTo[K - 1] : 0);
+  const position = new Float32Array(Math.max(1, total) * 6), color = new Float32Array(position.length);
+  const next = new Uint32Array(Math.max(1, K)); // next free segment slot per end tick
+  for (let k = 1; k < K; ++k) next[k] = N + trailSegmentsUpTo[k - 1];
+  const put = (slot, i, a, b) => {
+    position.set(pos.subarray(p(a, i), p(a, i) + 3), 6 * slot);
+    position.set(pos.subarray(p(b, i), p(b, i) + 3), 6 * slot + 3);
+    colors[i].toArray(color, 6 * slot);
+    colors[i].toArray(color, 6 * slot + 3);
+  };
+  trailKept.forEach((kept, i) => {
+    put(i, i, 0, 0); // the tip
+    for (let j = 1; j < kept.length; ++j) put(next[kept[j]]++, i, kept[j - 1], kept[j]);
+  });
+  trailGeometry.setAttribute('position', new THREE.BufferAttribute(position, 3));
+  trailGeometry.setAttribute('color', new THREE.BufferAttribute(color, 3));
+  trailGeometry.setDrawRange(0, 0);
+}
+const trails = new THREE.LineSegments(trailGeometry, new THREE.LineBasicMaterial({ vertexColors: true, transparent: true, opacity: 0.75 }));
+trails.name = 'trails';
+trails.frustumCulled = false;
+scene.add(trails);
 // Predicted horizons: all drones in one segment buffer and one point buffer.
 const horizonSegments = new Float32Array(Math.max(1, N * H * 2 * 3));
 const horizonSegmentColors = new Float32Array(horizonSegments.length);
@@ -401,6 +543,9 @@ let tick = 0; // fractional tick index
 let playing = false;
 let speedFactor = 1;
 let lastPlotTick = -1;
+let sliderTick = -1; // the tick the slider shows
+let sliderPxPerTick = Infinity;
+new ResizeObserver(() => (sliderPxPerTick = slider.clientWidth / Math.max(1, K - 1))).observe(slider);
 const tmp = new THREE.Vector3();
 
 function dronePosition(i, k, out) {
@@ -415,18 +560,37 @@ function dronePosition(i, k, out) {
   );
 }
 
-function applyTick() {
-  if (K === 0) return;
-  const k = Math.round(tick) === K - 1 ? K - 1 : Math.floor(tick);
-  const showTrails = $('show-trails').checked, showHorizons = $('show-horizons').checked;
-  const showShapes = $('show-shapes').checked;
+const showTrailsBox = $('show-trails'), showHorizonsBox = $('show-horizons'), showShapesBox = $('show-shapes');
+const timeLabel = $('time');
+let horizonTick = -1; // the tick the horizon buffers hold
+let trailTick = -1; // the tick the trail tips and draw range are for
+
+// Trails up to tick k: the simplified segments ending by then, and each drone's tip from its
+// last kept position to its position at k.
+function writeTrailTips(k) {
+  const position = trailGeometry.attributes.position;
   for (let i = 0; i < N; ++i) {
-    const p = dronePosition(i, tick, dronePositionsNow[i]);
-    matrix.makeScale(coreScale[i], coreScale[i], coreScale[i]).setPosition(p);
-    coreMesh.setMatrixAt(i, matrix);
-    trails[i].visible = showTrails;
-    trails[i].geometry.setDrawRange(0, k + 1);
-    // Horizon: segments from the drone through its predicted points; unused ones collapse.
+    const kept = trailKept[i];
+    let lo = 0, hi = kept.length - 1; // the last kept tick <= k: kept[lo]
+    while (lo < hi) {
+      const mid = (lo + hi + 1) >> 1;
+      if (kept[mid] <= k) lo = mid;
+      else hi = mid - 1;
+    }
+    const a = (kept[lo] * N + i) * 3, b = (k * N + i) * 3;
+    position.array.set(pos.subarray(a, a + 3), 6 * i);
+    position.array.set(pos.subarray(b, b + 3), 6 * i + 3);
+  }
+  position.clearUpdateRanges();
+  position.addUpdateRange(0, 6 * N);
+  position.needsUpdate = true;
+  trailGeometry.setDrawRange(0, 2 * (N + trailSegmentsUpTo[k]));
+  trailTick = k;
+}
+
+// Horizon at tick k: segments from the drone through its predicted points; unused ones collapse.
+function writeHorizons(k) {
+  for (let i = 0; i < N; ++i) {
     const len = Math.min(H, horizonLen[k * N + i]);
     const b = (k * N + i) * 3;
     let x = pos[b], y = pos[b + 1], z = pos[b + 2];
@@ -450,18 +614,31 @@ function applyTick() {
       horizonPoints[pt + 2] = z;
     }
   }
-  coreMesh.instanceMatrix.needsUpdate = true;
-  for (const { mesh, agents } of hullMeshes) {
-    agents.forEach((i, j) => mesh.setMatrixAt(j, matrix.makeTranslation(dronePositionsNow[i].x, dronePositionsNow[i].y, dronePositionsNow[i].z)));
-    mesh.instanceMatrix.needsUpdate = true;
-    mesh.visible = showShapes;
-  }
   horizonLineGeometry.attributes.position.needsUpdate = true;
   horizonDotGeometry.attributes.position.needsUpdate = true;
-  horizonLines.visible = horizonDots.visible = showHorizons && H > 0;
+  horizonTick = k;
+}
+
+function applyTick() {
+  if (K === 0) return;
+  const k = Math.round(tick) === K - 1 ? K - 1 : Math.floor(tick);
+  for (let i = 0; i < N; ++i) {
+    const p = dronePosition(i, tick, dronePositionsNow[i]);
+    p.toArray(droneTexData, 4 * i);
+  }
+  droneTexture.needsUpdate = true;
+  shapeMesh.visible = showShapesBox.checked;
+  trails.visible = showTrailsBox.checked;
+  if (k !== trailTick) writeTrailTips(k);
+  horizonLines.visible = horizonDots.visible = showHorizonsBox.checked && H > 0;
+  if (k !== horizonTick) writeHorizons(k);
   const t = t0 + tick * dt;
-  slider.value = String(tick);
-  $('time').textContent = `${t.toFixed(2)} s / ${tEnd.toFixed(1)} s`;
+  // The slider only when its thumb moves by half a pixel or more: each update repaints it.
+  if (!playing || Math.abs(tick - sliderTick) * sliderPxPerTick >= 0.5) {
+    slider.value = String(tick);
+    sliderTick = tick;
+  }
+  timeLabel.textContent = `${t.toFixed(2)} s / ${tEnd.toFixed(1)} s`;
   if (Math.abs(tick - lastPlotTick) >= 1 || !playing) {
     lastPlotTick = tick;
     for (const p of plots) {
@@ -527,6 +704,7 @@ function frame(now) {
     applyTick();
   }
   controls.update();
+  fitTessellation();
   const start = performance.now();
   renderer.render(scene, camera);
   renderMs += performance.now() - start;
@@ -534,6 +712,7 @@ function frame(now) {
   requestAnimationFrame(frame);
 }
 applyTick();
+fitTessellation();
 requestAnimationFrame(frame);
 
 // ---------- test hook --------------------------------------------------------------------------
@@ -541,16 +720,18 @@ window.swarmpcReport = {
   ready: true,
   scene,
   renderer,
+  camera,
+  controls,
   software,
   ticks: K,
   agents: N,
-  /** Drones drawn: instances of the drone bodies in the scene graph. */
+  /** Drones drawn: distinct drone indices among the vertices of the drone bodies in the scene graph. */
   droneCount: () => {
-    let n = 0;
+    const drawn = new Set();
     scene.traverse((o) => {
-      if (o.name === 'drone-cores') n += o.count;
+      if (o.name === 'drone-cores' && o.visible) for (const i of o.geometry.attributes.agent.array) drawn.add(i);
     });
-    return n;
+    return drawn.size;
   },
   setTick(k) {
     tick = Math.max(0, Math.min(K - 1, k));
@@ -569,12 +750,8 @@ window.swarmpcReport = {
   pause: () => setPlaying(false),
   playing: () => playing,
   tick: () => tick,
-  /** Drone positions as drawn (read back from the instance matrices). */
-  dronePositions: () =>
-    Array.from({ length: N }, (_, i) => {
-      coreMesh.getMatrixAt(i, matrix);
-      return new THREE.Vector3().setFromMatrixPosition(matrix).toArray();
-    }),
+  /** Drone positions as drawn (read back from the texture the drone shaders offset by). */
+  dronePositions: () => Array.from({ length: N }, (_, i) => Array.from(droneTexData.subarray(4 * i, 4 * i + 3))),
   frames: () => ({ frames, renderMs }),
   /** Renders now and samples the canvas: share of pixels unlike the background, distinct colours. */
   canvasStats() {

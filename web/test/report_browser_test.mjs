@@ -4,7 +4,7 @@
 // the frame rate during playback.
 // Usage: node report_browser_test.mjs --chromium PATH --report report.html --drones N
 //          [--screenshot out.png] [--max-bytes B] [--min-fps F] [--size 1280x800]
-import { statSync } from 'node:fs';
+import { readdirSync, readFileSync, statSync } from 'node:fs';
 import { pathToFileURL } from 'node:url';
 import { chromium } from 'playwright-core';
 
@@ -19,6 +19,35 @@ const maxBytes = arg('max-bytes') ? Number(arg('max-bytes')) : null;
 const minFps = arg('min-fps') ? Number(arg('min-fps')) : null;
 const [width, height] = arg('size', '1280x800').split('x').map(Number);
 const failures = [];
+// CPU time (user + system, ms) of the descendants of process rootPid (here: the browser this
+// script launched and its children), by Chromium process type (browser, gpu-process, renderer,
+// ...); Linux /proc only, else null. Frame rates on a shared machine follow its load; CPU time
+// per frame much less so.
+function cpuByType(rootPid) {
+  try {
+    const procs = new Map();
+    for (const d of readdirSync('/proc')) {
+      if (!/^\d+$/.test(d)) continue;
+      try {
+        const stat = readFileSync(`/proc/${d}/stat`, 'utf8');
+        const f = stat.slice(stat.lastIndexOf(')') + 2).split(' ');
+        const type = (readFileSync(`/proc/${d}/cmdline`, 'utf8').match(/--type=([a-z-]+)/) || [, 'browser'])[1];
+        procs.set(Number(d), { ppid: Number(f[1]), ticks: Number(f[11]) + Number(f[12]), type });
+      } catch {
+        // The process ended meanwhile.
+      }
+    }
+    const inTree = (pid) => {
+      for (let p = pid; p > 1; p = procs.get(p)?.ppid ?? 0) if (p === rootPid) return true;
+      return false;
+    };
+    const out = {};
+    for (const [pid, p] of procs) if (pid !== rootPid && inTree(pid)) out[p.type] = (out[p.type] || 0) + (p.ticks * 1000) / 100; // USER_HZ = 100
+    return out;
+  } catch {
+    return null;
+  }
+}
 const check = (ok, what) => {
   console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
   if (!ok) failures.push(what);
@@ -116,6 +145,7 @@ try {
 
   // Frame rate while playing at 1×.
   const seconds = 3;
+  const cpu0 = cpuByType(process.pid);
   const fps = await page.evaluate(async (s) => {
     swarmpcReport.setTick(0);
     swarmpcReport.play(1);
@@ -125,9 +155,15 @@ try {
     const moving = swarmpcReport.playing() || swarmpcReport.tick() > 0;
     swarmpcReport.pause();
     const frames = f1.frames - f0.frames;
-    return { fps: (1000 * frames) / (t1 - t0), renderMs: (f1.renderMs - f0.renderMs) / Math.max(1, frames), moving };
+    return { fps: (1000 * frames) / (t1 - t0), renderMs: (f1.renderMs - f0.renderMs) / Math.max(1, frames), frames, moving };
   }, seconds);
+  const cpu1 = cpu0 ? cpuByType(process.pid) : null;
   console.log(`playback: ${fps.fps.toFixed(1)} fps, ${fps.renderMs.toFixed(2)} ms per render call`);
+  if (cpu0 && cpu1 && fps.frames > 0) {
+    const per = (type) => ((cpu1[type] || 0) - (cpu0[type] || 0)) / fps.frames;
+    const total = Object.keys(cpu1).reduce((sum, type) => sum + per(type), 0);
+    console.log(`cpu: ${total.toFixed(1)} ms per frame, all browser processes (gpu process ${per('gpu-process').toFixed(1)}, renderer ${per('renderer').toFixed(1)})`);
+  }
   check(fps.moving, 'playback advances the time');
   if (minFps !== null) check(fps.fps >= minFps, `frame rate ${fps.fps.toFixed(1)} ≥ ${minFps} fps`);
 

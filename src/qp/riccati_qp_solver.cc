@@ -43,18 +43,13 @@ struct RiccatiQpSolver::Workspace {
     // Residuals: stationarity (x and u parts), dynamics; Newton right-hand side.
     VectorXd rx, ru, rdyn, gx, gu;
     // Barrier-augmented Hessian blocks, dynamics [A B], Riccati factors.
-    MatrixXd Qb, Sb, Rb, AB, PAB, M, Lr, K, P;
+    MatrixXd Qb, Sb, Rb, AB, ABt, PAB, M, Lr, K, P;
     VectorXd p, kk, pc, re, tmp_x, tmp_u;
     // General rows as sparse lists (rebuilt from C, D every solve; capacity set at setup):
     // row i's entries are g_col/g_val[g_begin[i] .. g_begin[i+1]), column c < nx is x_c,
     // c ≥ nx is u_{c−nx}. ORCA planes and obstacle planes touch 3 of 16 columns.
     std::vector<int> g_begin, g_col;
     std::vector<double> g_val;
-    // [A B] by columns, non-zeros only (rebuilt every solve): column c's entries are
-    // ab_row/ab_val[ab_begin[c] .. ab_begin[c+1]). The hover model's ZOH A has 26 of 144
-    // non-zeros and B 12 of 48, so the products with [A B] cost a fifth of the dense ones.
-    std::vector<int> ab_begin, ab_row;
-    std::vector<double> ab_val;
     // Dense kernels for this stage's sizes (see StageKernels).
     void (*residual)(const OcpQpStage&, Stage&, const Stage*, const Stage*, double*) = nullptr;
     bool (*factor)(Stage&, const Stage&, bool, double, double) = nullptr;
@@ -73,6 +68,9 @@ struct RiccatiQpSolver::Workspace {
   VectorXd lo, hi, rho, sig;
   VectorXd bound_scale;  // max(|lo|, |hi|) over the finite sides
   std::vector<unsigned char> has_lo, has_hi, soft;
+  // The same as 0/1 doubles, for the branch-free row loops. Invariants they rely on: a side
+  // without a finite bound keeps t = 1, z = 0 and zero steps; a hard row keeps s = z_s = 0.
+  VectorXd mlo, mhi, msoft;
   // Row iterates.
   VectorXd tl, tu, zl, zu, s, zs;
   // Row residuals and eliminated quantities.
@@ -85,6 +83,7 @@ struct RiccatiQpSolver::Workspace {
 
   // Scales and measures of the current iterate.
   bool have_previous = false;  // the iterate in the workspace is a previous solve's result
+  bool avx2 = false;           // the AVX2 + FMA kernels are in use
   double primal_res = 0, dual_res = 0, gap_max = 0, mu = 0;
   double primal_scale = 1, dual_scale = 1, cost_scale = 1, z_max = 0;
 };
@@ -253,21 +252,69 @@ struct StageKernels {
   }
 };
 
-// Raw column-major kernels with compile-time sizes: GCC unrolls and vectorises these loops
-// (SSE2 on any x86-64) without the call and packing overhead of Eigen's products, which
-// dominates at these sizes. R×C matrices, leading dimension R.
-template <int R, int C>
-inline void MatVecAdd(const double* __restrict__ a, const double* __restrict__ x,
-                      double* __restrict__ y) {  // y += A x
-  for (int c = 0; c < C; ++c) {
-    const double xc = x[c];
-    const double* col = a + c * R;
-    for (int i = 0; i < R; ++i) y[i] += col[i] * xc;
+// Raw column-major kernels with compile-time sizes (R×C matrices, leading dimension R), free of
+// the call and packing overhead of Eigen's products, which dominates at these sizes. Every
+// kernel below is force-inlined into the entry points of `FixedStageKernelsFor`, which exist
+// twice: for the baseline x86-64 target (SSE2) and for AVX2 + FMA, picked at run time
+// (`CpuHasAvx2Fma`). Nothing with external linkage is compiled for AVX2, so no AVX2 code can
+// leak into callers on a CPU without it.
+#define SWARMPC_KERNEL inline __attribute__((always_inline))
+
+// Four doubles as one vector (GCC vector extension): one AVX2 register, or two SSE2 ones on
+// the baseline target. The 8-byte alignment makes loads and stores through it unaligned ones.
+typedef double Double4 __attribute__((vector_size(32), aligned(8)));
+
+/// A column of R doubles held in vector registers while it accumulates axpys: R/4 vectors and
+/// R%4 scalars (the compiler's own vectoriser picks the wrong loop in these nests).
+template <int R>
+struct ColumnAccumulator {
+  static constexpr int Q = R / 4, T = R % 4;
+  Double4 v[Q > 0 ? Q : 1];
+  double t[T > 0 ? T : 1];
+
+  SWARMPC_KERNEL void Zero() {
+    for (int q = 0; q < Q; ++q) v[q] = Double4{0.0, 0.0, 0.0, 0.0};
+    for (int i = 0; i < T; ++i) t[i] = 0.0;
   }
+  SWARMPC_KERNEL void Load(const double* p) {
+    for (int q = 0; q < Q; ++q) v[q] = *reinterpret_cast<const Double4*>(p + 4 * q);
+    for (int i = 0; i < T; ++i) t[i] = p[4 * Q + i];
+  }
+  /// this += a·x[0..R)
+  SWARMPC_KERNEL void Axpy(const double* x, double a) {
+    for (int q = 0; q < Q; ++q) v[q] += *reinterpret_cast<const Double4*>(x + 4 * q) * a;
+    for (int i = 0; i < T; ++i) t[i] += x[4 * Q + i] * a;
+  }
+  SWARMPC_KERNEL void Store(double* p) const {
+    for (int q = 0; q < Q; ++q) *reinterpret_cast<Double4*>(p + 4 * q) = v[q];
+    for (int i = 0; i < T; ++i) p[4 * Q + i] = t[i];
+  }
+  /// The same on entries [4 q0, R) only (the rest is left alone).
+  SWARMPC_KERNEL void ZeroFrom(int q0) {
+    for (int q = q0; q < Q; ++q) v[q] = Double4{0.0, 0.0, 0.0, 0.0};
+    for (int i = 0; i < T; ++i) t[i] = 0.0;
+  }
+  SWARMPC_KERNEL void AxpyFrom(int q0, const double* x, double a) {
+    for (int q = q0; q < Q; ++q) v[q] += *reinterpret_cast<const Double4*>(x + 4 * q) * a;
+    for (int i = 0; i < T; ++i) t[i] += x[4 * Q + i] * a;
+  }
+  SWARMPC_KERNEL void StoreFrom(int q0, double* p) const {
+    for (int q = q0; q < Q; ++q) *reinterpret_cast<Double4*>(p + 4 * q) = v[q];
+    for (int i = 0; i < T; ++i) p[4 * Q + i] = t[i];
+  }
+};
+
+template <int R, int C>
+SWARMPC_KERNEL void MatVecAdd(const double* __restrict__ a, const double* __restrict__ x,
+                              double* __restrict__ y) {  // y += A x, A column-major R×C
+  ColumnAccumulator<R> acc;
+  acc.Load(y);
+  for (int c = 0; c < C; ++c) acc.Axpy(a + c * R, x[c]);
+  acc.Store(y);
 }
 template <int R, int C>
-inline void MatTVecAdd(const double* __restrict__ a, const double* __restrict__ x,
-                       double* __restrict__ y) {  // y += Aᵀ x
+SWARMPC_KERNEL void MatTVecAdd(const double* __restrict__ a, const double* __restrict__ x,
+                               double* __restrict__ y) {  // y += Aᵀ x
   for (int c = 0; c < C; ++c) {
     const double* col = a + c * R;
     double sum = 0.0;
@@ -276,45 +323,52 @@ inline void MatTVecAdd(const double* __restrict__ a, const double* __restrict__ 
   }
 }
 template <int R>
-inline double Dot(const double* a, const double* b) {
+SWARMPC_KERNEL double Dot(const double* a, const double* b) {
   double sum = 0.0;
   for (int i = 0; i < R; ++i) sum += a[i] * b[i];
   return sum;
 }
 
-/// `StageKernels` for fixed sizes, written as plain loops. Same contracts; see there.
-/// Per stage: PAB 12·12·16, M (one triangle) 16·17/2·12, Cholesky 4³/6, G = L⁻¹S̃ 4²·12/2,
-/// P = Q̄ + M_xx − GᵀG (one triangle) 12·13/2·4, K = −L⁻ᵀG 4²·12/2 multiply-adds.
+/// `StageKernels` for fixed sizes, written as plain dense loops over compile-time sizes: no
+/// branches that depend on the data (mispredicted branches cost more than the flops saved by
+/// skipping the zeros of [A B]), inner loops of fixed length that the compiler unrolls and
+/// vectorises (3 AVX2 or 6 SSE2 vectors per 12-vector). Same contracts; see there.
+/// Per stage: PAB = P'[A B] 12·12·16, M = [A B]ᵀPAB 16·16·12 (as axpys over the rows of
+/// [A B], kept transposed in ABt), Cholesky 4³/6, G = L⁻¹S̃ 4²·12/2, P = Q̄ + M_xx − GᵀG (one
+/// triangle) 12·13/2·4, K = −L⁻ᵀG 4²·12/2 multiply-adds.
 template <int NX, int NU, int NXN>
 struct FixedStageKernels {
   static constexpr int NW = NX + NU;
 
-  static bool Factor(Stage& s, const Stage& next, bool first, double reg, double rel_reg) {
-    const double* pn = next.P.data();
-    const int* beg = s.ab_begin.data();
-    const int* row = s.ab_row.data();
-    const double* val = s.ab_val.data();
-    double* pab = s.PAB.data();
-    double* m = s.M.data();
-    // PAB = P'[A B] over the non-zeros of [A B]: Σ_{k ∈ nz(col c)} P'.col(k) (A B)(k, c).
+  template <int R, int C>
+  static SWARMPC_KERNEL void Gemv(const double* __restrict__ a, const double* __restrict__ x,
+                                  double* __restrict__ y) {
+    MatVecAdd<R, C>(a, x, y);
+  }
+
+  static SWARMPC_KERNEL bool Factor(Stage& s, const Stage& next, bool first, double reg,
+                                    double rel_reg) {
+    const double* __restrict__ pn = next.P.data();
+    const double* __restrict__ ab = s.AB.data();    // NXN × NW, column-major
+    const double* __restrict__ abt = s.ABt.data();  // NW × NXN, column-major
+    double* __restrict__ pab = s.PAB.data();
+    double* __restrict__ m = s.M.data();
+    // PAB(:, c) = Σ_k P'(:, k) (A B)(k, c). Stage 0 needs only the input columns.
     for (int c = first ? NX : 0; c < NW; ++c) {
-      double* __restrict__ out = pab + c * NXN;
-      for (int i = 0; i < NXN; ++i) out[i] = 0.0;
-      for (int e = beg[c]; e < beg[c + 1]; ++e) {
-        const double a = val[e];
-        const double* __restrict__ pk = pn + row[e] * NXN;
-        for (int i = 0; i < NXN; ++i) out[i] += pk[i] * a;
-      }
+      ColumnAccumulator<NXN> acc;
+      acc.Zero();
+      for (int k = 0; k < NXN; ++k) acc.Axpy(pn + k * NXN, ab[c * NXN + k]);
+      acc.Store(pab + c * NXN);
     }
-    // M = [A B]ᵀ PAB, one triangle: M(r, c) = Σ_{k ∈ nz(col r)} (A B)(k, r) PAB(k, c).
+    // M(:, c) = Σ_k ABt(:, k) PAB(k, c), lower triangle only (rows ≥ c, rounded down to a
+    // whole vector): M is symmetric and what follows reads rows ≥ column only. The entries
+    // above are stale and never read.
     for (int c = first ? NX : 0; c < NW; ++c) {
-      const double* pc = pab + c * NXN;
-      for (int r = first ? NX : 0; r <= c; ++r) {
-        double v = 0.0;
-        for (int e = beg[r]; e < beg[r + 1]; ++e) v += val[e] * pc[row[e]];
-        m[c * NW + r] = v;
-        m[r * NW + c] = v;
-      }
+      const int q0 = c / 4;
+      ColumnAccumulator<NW> acc;
+      acc.ZeroFrom(q0);
+      for (int k = 0; k < NXN; ++k) acc.AxpyFrom(q0, abt + k * NW, pab[c * NXN + k]);
+      acc.StoreFrom(q0, m + c * NW);
     }
     // R̃ = R̄ + M_uu + regularisation, factored in place: L (lower) in Lr.
     double* l = s.Lr.data();
@@ -348,13 +402,14 @@ struct FixedStageKernels {
     }
     double* pk = s.P.data();
     const double* qb = s.Qb.data();
-    bool finite = true;
+    double check = 0.0;  // sums every entry: non-finite if any is
     for (int c = 0; c < NX; ++c) {
       for (int r = 0; r <= c; ++r) {
-        const double v = qb[c * NX + r] + m[c * NW + r] - Dot<NU>(g + r * NU, g + c * NU);
+        // M(c, r) for r ≤ c: the lower triangle.
+        const double v = qb[c * NX + r] + m[r * NW + c] - Dot<NU>(g + r * NU, g + c * NU);
         pk[c * NX + r] = v;
         pk[r * NX + c] = v;
-        finite = finite && std::isfinite(v);
+        check += v;
       }
     }
     for (int c = 0; c < NX; ++c) {
@@ -365,39 +420,43 @@ struct FixedStageKernels {
       }
       for (int i = 0; i < NU; ++i) g[c * NU + i] = -g[c * NU + i];
     }
-    return finite;
+    return std::isfinite(check);
   }
 
-  static void Residual(const OcpQpStage& st, Stage& s, const Stage* prev, const Stage* next,
-                       double* cscale) {
-    const double* x = s.x.data();
-    const double* u = s.u.data();
+  static SWARMPC_KERNEL void Residual(const OcpQpStage& st, Stage& s, const Stage* prev,
+                                      const Stage* next, double* cscale) {
+    // w = [x; u] contiguous for the products with [A B].
+    double w[NW];
+    for (int i = 0; i < NX; ++i) w[i] = s.x[i];
+    for (int i = 0; i < NU; ++i) w[NX + i] = s.u[i];
     if (next != nullptr) {
       double* r = s.rdyn.data();
       for (int i = 0; i < NXN; ++i) r[i] = st.c[i] - next->x[i];
-      AbAdd(s, x, u, r);
+      Gemv<NXN, NW>(s.AB.data(), w, r);
     }
     double cmax = *cscale;
+    // [A B]ᵀ π in one product with ABt.
+    double abt_pi[NW] = {};
+    if (next != nullptr) Gemv<NW, NXN>(s.ABt.data(), s.pi.data(), abt_pi);
     if (prev != nullptr) {
       double* r = s.rx.data();
       for (int i = 0; i < NX; ++i) r[i] = st.q[i];
-      MatVecAdd<NX, NX>(st.Q.data(), x, r);
-      MatTVecAdd<NU, NX>(st.S.data(), u, r);
+      MatVecAdd<NX, NX>(st.Q.data(), w, r);
+      MatTVecAdd<NU, NX>(st.S.data(), w + NX, r);
       for (int i = 0; i < NX; ++i) cmax = std::max(cmax, std::abs(r[i]));
-      for (int i = 0; i < NX; ++i) r[i] -= prev->pi[i];
-      if (next != nullptr) AbTransposeAdd(s, s.pi.data(), 0, NX, r);
+      for (int i = 0; i < NX; ++i) r[i] += abt_pi[i] - prev->pi[i];
     }
     double* r = s.ru.data();
     for (int i = 0; i < NU; ++i) r[i] = st.r[i];
-    MatVecAdd<NU, NU>(st.R.data(), u, r);
-    MatVecAdd<NU, NX>(st.S.data(), x, r);
+    MatVecAdd<NU, NU>(st.R.data(), w + NX, r);
+    MatVecAdd<NU, NX>(st.S.data(), w, r);
     for (int i = 0; i < NU; ++i) cmax = std::max(cmax, std::abs(r[i]));
-    if (next != nullptr) AbTransposeAdd(s, s.pi.data(), NX, NW, r);
+    for (int i = 0; i < NU; ++i) r[i] += abt_pi[NX + i];
     *cscale = cmax;
   }
 
   /// kk = −R̃⁻¹ re by the two triangular solves with L.
-  static void SolveR(const double* l, const double* re, double* kk) {
+  static SWARMPC_KERNEL void SolveR(const double* l, const double* re, double* kk) {
     for (int i = 0; i < NU; ++i) {
       double v = re[i];
       for (int k = 0; k < i; ++k) v -= l[k * NU + i] * kk[k];
@@ -411,57 +470,79 @@ struct FixedStageKernels {
     for (int i = 0; i < NU; ++i) kk[i] = -kk[i];
   }
 
-  /// y[c] += Σ_{k ∈ nz(col c)} (A B)(k, c) v[k] for columns c in [from, to): ([A B]ᵀ v).
-  static void AbTransposeAdd(const Stage& s, const double* v, int from, int to, double* y) {
-    const int* beg = s.ab_begin.data();
-    const int* row = s.ab_row.data();
-    const double* val = s.ab_val.data();
-    for (int c = from; c < to; ++c) {
-      double sum = 0.0;
-      for (int e = beg[c]; e < beg[c + 1]; ++e) sum += val[e] * v[row[e]];
-      y[c - from] += sum;
-    }
-  }
-  /// y += A x + B u over the non-zeros of [A B].
-  static void AbAdd(const Stage& s, const double* x, const double* u, double* y) {
-    const int* beg = s.ab_begin.data();
-    const int* row = s.ab_row.data();
-    const double* val = s.ab_val.data();
-    for (int c = 0; c < NW; ++c) {
-      const double wc = c < NX ? x[c] : u[c - NX];
-      if (wc == 0.0) continue;
-      for (int e = beg[c]; e < beg[c + 1]; ++e) y[row[e]] += val[e] * wc;
-    }
-  }
-
-  static void Backward(Stage& s, const Stage& next, bool first) {
+  static SWARMPC_KERNEL void Backward(Stage& s, const Stage& next, bool first) {
     double* pc = s.pc.data();
     for (int i = 0; i < NXN; ++i) pc[i] = next.p[i];
     MatVecAdd<NXN, NXN>(next.P.data(), s.rdyn.data(), pc);
+    // [A B]ᵀ pc: the first NX entries are Aᵀpc, the last NU are Bᵀpc.
+    double abt_pc[NW] = {};
+    Gemv<NW, NXN>(s.ABt.data(), pc, abt_pc);
     double* re = s.re.data();
-    for (int i = 0; i < NU; ++i) re[i] = s.gu[i];
-    AbTransposeAdd(s, pc, NX, NW, re);
+    for (int i = 0; i < NU; ++i) re[i] = s.gu[i] + abt_pc[NX + i];
     SolveR(s.Lr.data(), re, s.kk.data());
     if (!first) {
       double* p = s.p.data();
-      for (int i = 0; i < NX; ++i) p[i] = s.gx[i];
-      AbTransposeAdd(s, pc, 0, NX, p);
+      for (int i = 0; i < NX; ++i) p[i] = s.gx[i] + abt_pc[i];
       MatTVecAdd<NU, NX>(s.K.data(), re, p);
     }
   }
 
-  static void Forward(Stage& s, Stage& next, bool first) {
-    double* du = s.du.data();
+  static SWARMPC_KERNEL void Forward(Stage& s, Stage& next, bool first) {
+    double w[NW];
+    for (int i = 0; i < NX; ++i) w[i] = first ? 0.0 : s.dx[i];
+    double* du = w + NX;
     for (int i = 0; i < NU; ++i) du[i] = s.kk[i];
-    if (!first) MatVecAdd<NU, NX>(s.K.data(), s.dx.data(), du);
+    if (!first) MatVecAdd<NU, NX>(s.K.data(), w, du);
+    for (int i = 0; i < NU; ++i) s.du[i] = du[i];
     double* dxn = next.dx.data();
     for (int i = 0; i < NXN; ++i) dxn[i] = s.rdyn[i];
-    AbAdd(s, s.dx.data(), du, dxn);
+    Gemv<NXN, NW>(s.AB.data(), w, dxn);
     double* dpi = s.dpi.data();
     for (int i = 0; i < NXN; ++i) dpi[i] = next.p[i];
     MatVecAdd<NXN, NXN>(next.P.data(), dxn, dpi);
   }
 };
+
+/// The entry points of `FixedStageKernels` for one instruction set: the baseline (SSE2) and
+/// AVX2 + FMA (the same source, compiled for the wider vectors; chosen at run time by
+/// `PickKernels` when the CPU has both). Rounding differs between the two in the last bits.
+template <int NX, int NU, int NXN>
+struct FixedStageKernelsFor {
+  using K = FixedStageKernels<NX, NU, NXN>;
+  static bool Factor(Stage& s, const Stage& next, bool first, double reg, double rel_reg) {
+    return K::Factor(s, next, first, reg, rel_reg);
+  }
+  static void Residual(const OcpQpStage& st, Stage& s, const Stage* prev, const Stage* next,
+                       double* cscale) {
+    K::Residual(st, s, prev, next, cscale);
+  }
+  static void Backward(Stage& s, const Stage& next, bool first) { K::Backward(s, next, first); }
+  static void Forward(Stage& s, Stage& next, bool first) { K::Forward(s, next, first); }
+
+  __attribute__((target("avx2,fma"))) static bool FactorAvx2(Stage& s, const Stage& next,
+                                                             bool first, double reg,
+                                                             double rel_reg) {
+    return K::Factor(s, next, first, reg, rel_reg);
+  }
+  __attribute__((target("avx2,fma"))) static void ResidualAvx2(const OcpQpStage& st, Stage& s,
+                                                               const Stage* prev, const Stage* next,
+                                                               double* cscale) {
+    K::Residual(st, s, prev, next, cscale);
+  }
+  __attribute__((target("avx2,fma"))) static void BackwardAvx2(Stage& s, const Stage& next,
+                                                               bool first) {
+    K::Backward(s, next, first);
+  }
+  __attribute__((target("avx2,fma"))) static void ForwardAvx2(Stage& s, Stage& next, bool first) {
+    K::Forward(s, next, first);
+  }
+};
+
+/// True when the CPU runs AVX2 and FMA (checked once).
+bool CpuHasAvx2Fma() {
+  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return has;
+}
 
 using FactorFn = bool (*)(Stage&, const Stage&, bool, double, double);
 using BackwardFn = void (*)(Stage&, const Stage&, bool);
@@ -470,18 +551,19 @@ using ForwardFn = void (*)(Stage&, Stage&, bool);
 /// The kernels for a stage's sizes: specialised for the sizes swarmpc's MPCs use (the 12-state
 /// multirotor with 4 inputs; 6-state point-mass models with 3), dynamic otherwise.
 template <int NX, int NU, int NXN>
-bool Pick(Stage& s, FactorFn* f, BackwardFn* b, ForwardFn* fw) {
+bool Pick(Stage& s, bool avx2, FactorFn* f, BackwardFn* b, ForwardFn* fw) {
   if (s.nx != NX || s.nu != NU || s.nxn != NXN) return false;
-  *f = &FixedStageKernels<NX, NU, NXN>::Factor;
-  *b = &FixedStageKernels<NX, NU, NXN>::Backward;
-  *fw = &FixedStageKernels<NX, NU, NXN>::Forward;
-  s.residual = &FixedStageKernels<NX, NU, NXN>::Residual;
+  using K = FixedStageKernelsFor<NX, NU, NXN>;
+  *f = avx2 ? &K::FactorAvx2 : &K::Factor;
+  *b = avx2 ? &K::BackwardAvx2 : &K::Backward;
+  *fw = avx2 ? &K::ForwardAvx2 : &K::Forward;
+  s.residual = avx2 ? &K::ResidualAvx2 : &K::Residual;
   return true;
 }
 
-void PickKernels(Stage* s) {
-  if (Pick<12, 4, 12>(*s, &s->factor, &s->backward, &s->forward)) return;
-  if (Pick<6, 3, 6>(*s, &s->factor, &s->backward, &s->forward)) return;
+void PickKernels(bool avx2, Stage* s) {
+  if (Pick<12, 4, 12>(*s, avx2, &s->factor, &s->backward, &s->forward)) return;
+  if (Pick<6, 3, 6>(*s, avx2, &s->factor, &s->backward, &s->forward)) return;
   constexpr int D = Eigen::Dynamic;
   s->factor = &StageKernels<D, D, D>::Factor;
   s->backward = &StageKernels<D, D, D>::Backward;
@@ -520,9 +602,10 @@ void ComputeSignature(const OcpQp& qp, std::vector<int>* out) {
 }
 
 /// Sizes the workspace for `qp`'s structure (the only place that allocates).
-void Setup(const OcpQp& qp, Workspace* w) {
+void Setup(const OcpQp& qp, bool avx2, Workspace* w) {
   const int n = qp.horizon();
   w->have_previous = false;
+  w->avx2 = avx2;
   w->stages.assign(static_cast<size_t>(n) + 1, Stage{});
   int rows = 0;
   for (int k = 0; k <= n; ++k) {
@@ -560,6 +643,7 @@ void Setup(const OcpQp& qp, Workspace* w) {
     s.Rb = MatrixXd::Zero(s.nu, s.nu);
     s.AB = MatrixXd::Zero(s.nxn, s.nx + s.nu);
     s.PAB = MatrixXd::Zero(s.nxn, s.nx + s.nu);
+    s.ABt = MatrixXd::Zero(s.nx + s.nu, s.nxn);
     s.M = MatrixXd::Zero(s.nx + s.nu, s.nx + s.nu);
     s.Lr = MatrixXd::Zero(s.nu, s.nu);
     s.K = MatrixXd::Zero(s.nu, s.nx);
@@ -573,19 +657,16 @@ void Setup(const OcpQp& qp, Workspace* w) {
     s.g_begin.assign(static_cast<size_t>(s.ng) + 1, 0);
     s.g_col.assign(static_cast<size_t>(s.ng) * static_cast<size_t>(s.nx + s.nu), 0);
     s.g_val.assign(s.g_col.size(), 0.0);
-    s.ab_begin.assign(static_cast<size_t>(s.nx + s.nu) + 1, 0);
-    s.ab_row.assign(static_cast<size_t>(s.nxn) * static_cast<size_t>(s.nx + s.nu), 0);
-    s.ab_val.assign(s.ab_row.size(), 0.0);
-    PickKernels(&s);
+    PickKernels(avx2, &s);
   }
   w->num_rows = rows;
   for (VectorXd* vec :
-       {&w->lo,    &w->bound_scale, &w->hi,    &w->rho,   &w->sig,  &w->tl,    &w->tu,
-        &w->zl,    &w->zu,          &w->s,     &w->zs,    &w->v,    &w->rpl,   &w->rpu,
-        &w->rs,    &w->rcl,         &w->rcu,   &w->rcs,   &w->Du,   &w->Dl,    &w->Ds,
-        &w->Einv,  &w->d,           &w->e,     &w->f,     &w->gl,   &w->gu,    &w->gs,
-        &w->dv,    &w->dtl,         &w->dtu,   &w->dzl,   &w->dzu,  &w->ds,    &w->dzs,
-        &w->dtl_a, &w->dtu_a,       &w->dzl_a, &w->dzu_a, &w->ds_a, &w->dzs_a, &w->y}) {
+       {&w->lo,    &w->bound_scale, &w->hi,  &w->rho,   &w->sig,   &w->tl,    &w->tu,    &w->zl,
+        &w->zu,    &w->s,           &w->zs,  &w->v,     &w->rpl,   &w->rpu,   &w->rs,    &w->rcl,
+        &w->rcu,   &w->rcs,         &w->Du,  &w->Dl,    &w->Ds,    &w->Einv,  &w->d,     &w->e,
+        &w->f,     &w->gl,          &w->gu,  &w->gs,    &w->dv,    &w->dtl,   &w->dtu,   &w->dzl,
+        &w->dzu,   &w->ds,          &w->dzs, &w->dtl_a, &w->dtu_a, &w->dzl_a, &w->dzu_a, &w->ds_a,
+        &w->dzs_a, &w->y,           &w->mlo, &w->mhi,   &w->msoft}) {
     *vec = VectorXd::Zero(rows);
   }
   w->has_lo.assign(static_cast<size_t>(rows), 0);
@@ -604,17 +685,7 @@ void LoadData(const OcpQp& qp, Workspace* w) {
     if (k < n) {
       s.AB.leftCols(s.nx) = st.A;
       s.AB.rightCols(s.nu) = st.B;
-      int nz = 0;
-      for (int c = 0; c < s.nx + s.nu; ++c) {
-        s.ab_begin[static_cast<size_t>(c)] = nz;
-        for (int r = 0; r < s.nxn; ++r) {
-          if (s.AB(r, c) != 0.0) {
-            s.ab_row[static_cast<size_t>(nz)] = r;
-            s.ab_val[static_cast<size_t>(nz++)] = s.AB(r, c);
-          }
-        }
-      }
-      s.ab_begin[static_cast<size_t>(s.nx + s.nu)] = nz;
+      s.ABt = s.AB.transpose();
     }
     int j = s.row_begin;
     auto load = [&](double lo, double hi, bool soft, double rho, double sig) {
@@ -625,6 +696,9 @@ void LoadData(const OcpQp& qp, Workspace* w) {
       w->bound_scale[j] = std::max(std::abs(w->lo[j]), std::abs(w->hi[j]));
       const bool active = IsFinite(lo) || IsFinite(hi);
       w->soft[static_cast<size_t>(j)] = soft && active;
+      w->mlo[j] = IsFinite(lo) ? 1.0 : 0.0;
+      w->mhi[j] = IsFinite(hi) ? 1.0 : 0.0;
+      w->msoft[j] = soft && active ? 1.0 : 0.0;
       w->rho[j] = soft ? rho : 0.0;
       w->sig[j] = soft ? sig : 0.0;
       pairs += static_cast<int>(IsFinite(lo)) + static_cast<int>(IsFinite(hi)) +
@@ -688,7 +762,6 @@ void AddRowTranspose(const OcpQpStage& /*st*/, const Stage& s, const VectorXd& y
   for (int i : s.urow_index) (*gu)[i] += y[j++];
   for (int i = 0; i < s.ng; ++i, ++j) {
     const double yj = y[j];
-    if (yj == 0.0) continue;
     for (int e = s.g_begin[static_cast<size_t>(i)]; e < s.g_begin[static_cast<size_t>(i) + 1];
          ++e) {
       const int c = s.g_col[static_cast<size_t>(e)];
@@ -726,44 +799,32 @@ void ComputeResiduals(const OcpQp& qp, Workspace* w) {
   if (w->num_rows > 0) pscale = std::max(pscale, InfNorm(w->v));
   const double ps = std::max(1.0, pscale);
   double gap = 0, sum = 0, zmax = 0;
-  for (int j = 0; j < w->num_rows; ++j) {
-    const size_t js = static_cast<size_t>(j);
-    const double sj = w->soft[js] ? w->s[j] : 0.0;
-    const double row_factor = ps / std::max(ps, w->bound_scale[j]);
-    if (w->has_hi[js]) {
-      w->rpu[j] = w->v[j] - sj - w->hi[j] + w->tu[j];
-      pres = std::max(pres, std::abs(w->rpu[j]) * row_factor);
-      const double c = w->tu[j] * w->zu[j];
-      gap = std::max(gap, c);
-      sum += c;
-      zmax = std::max(zmax, w->zu[j]);
-    } else {
-      w->rpu[j] = 0.0;
+  {
+    // Branch-free over the masks (a side without a bound has t = 1, z = 0: its products
+    // vanish; a hard row has s = z_s = 0, ρ = σ = 0).
+    const int rows = w->num_rows;
+    const double *v = w->v.data(), *lo = w->lo.data(), *hi = w->hi.data();
+    const double *tl = w->tl.data(), *tu = w->tu.data(), *zl = w->zl.data(), *zu = w->zu.data();
+    const double *sl = w->s.data(), *zs = w->zs.data(), *rho = w->rho.data(), *sig = w->sig.data();
+    const double *mlo = w->mlo.data(), *mhi = w->mhi.data(), *msoft = w->msoft.data();
+    const double* bscale = w->bound_scale.data();
+    double *rpu = w->rpu.data(), *rpl = w->rpl.data(), *rs = w->rs.data(), *y = w->y.data();
+    for (int j = 0; j < rows; ++j) {
+      const double row_factor = ps / std::max(ps, bscale[j]);
+      rpu[j] = mhi[j] * (v[j] - sl[j] - hi[j] + tu[j]);
+      rpl[j] = mlo[j] * (lo[j] - v[j] - sl[j] + tl[j]);
+      pres = std::max(pres, std::max(std::abs(rpu[j]), std::abs(rpl[j])) * row_factor);
+      const double cu = tu[j] * zu[j], cl = tl[j] * zl[j], cs = sl[j] * zs[j];
+      gap = std::max(gap, std::max(cu, std::max(cl, cs)));
+      sum += cu + cl + cs;
+      zmax = std::max(zmax, std::max(zu[j], zl[j]));
+      const double penalty = rho[j] * sl[j] + sig[j];
+      rs[j] = msoft[j] * (penalty - zu[j] - zl[j] - zs[j]);
+      dres = std::max(dres, std::abs(rs[j]));
+      y[j] = zu[j] - zl[j];
+      // The dual scale counts the row's net multiplier (an equality row has both z large).
+      dscale = std::max(dscale, std::max(penalty, std::abs(y[j])));
     }
-    if (w->has_lo[js]) {
-      w->rpl[j] = w->lo[j] - w->v[j] - sj + w->tl[j];
-      pres = std::max(pres, std::abs(w->rpl[j]) * row_factor);
-      const double c = w->tl[j] * w->zl[j];
-      gap = std::max(gap, c);
-      sum += c;
-      zmax = std::max(zmax, w->zl[j]);
-    } else {
-      w->rpl[j] = 0.0;
-    }
-    if (w->soft[js]) {
-      const double penalty = w->rho[j] * w->s[j] + w->sig[j];
-      w->rs[j] = penalty - w->zu[j] - w->zl[j] - w->zs[j];
-      dres = std::max(dres, std::abs(w->rs[j]));
-      dscale = std::max(dscale, penalty);
-      const double c = w->s[j] * w->zs[j];
-      gap = std::max(gap, c);
-      sum += c;
-    } else {
-      w->rs[j] = 0.0;
-    }
-    w->y[j] = w->zu[j] - w->zl[j];
-    // The dual scale counts the row's net multiplier (an equality row has both z large).
-    dscale = std::max(dscale, std::abs(w->y[j]));
   }
   // Stationarity: ∇f + dynamics multipliers + row multipliers.
   for (int k = 0; k <= n; ++k) {
@@ -786,21 +847,24 @@ void ComputeResiduals(const OcpQp& qp, Workspace* w) {
 
 /// The rows' barrier diagonals (depend on the iterate only). O(rows).
 void ComputeRowDiagonals(Workspace* w) {
-  for (int j = 0; j < w->num_rows; ++j) {
-    const size_t js = static_cast<size_t>(j);
-    const double du = w->has_hi[js] ? w->zu[j] / w->tu[j] : 0.0;
-    const double dl = w->has_lo[js] ? w->zl[j] / w->tl[j] : 0.0;
-    w->Du[j] = du;
-    w->Dl[j] = dl;
-    if (w->soft[js]) {
-      const double ds = w->zs[j] / w->s[j];
-      w->Ds[j] = ds;
-      const double einv = 1.0 / (w->rho[j] + du + dl + ds);
-      w->Einv[j] = einv;
-      w->d[j] = du + dl - (du - dl) * (du - dl) * einv;
-    } else {
-      w->d[j] = du + dl;
-    }
+  // Branch-free: a missing side has z = 0, t = 1 (D = 0); a hard row has s = z_s = 0 and gets
+  // D_s = 0, E⁻¹ = 0 (the denominators are kept at ≥ 1 there by the 1 − m_soft terms).
+  const int rows = w->num_rows;
+  const double *tl = w->tl.data(), *tu = w->tu.data(), *zl = w->zl.data(), *zu = w->zu.data();
+  const double *sl = w->s.data(), *zs = w->zs.data(), *rho = w->rho.data(),
+               *msoft = w->msoft.data();
+  double *Du = w->Du.data(), *Dl = w->Dl.data(), *Ds = w->Ds.data(), *Einv = w->Einv.data(),
+         *d = w->d.data();
+  for (int j = 0; j < rows; ++j) {
+    const double du = zu[j] / tu[j], dl = zl[j] / tl[j];
+    const double hard = 1.0 - msoft[j];
+    const double ds = zs[j] / (sl[j] + hard);
+    const double einv = msoft[j] / (rho[j] + du + dl + ds + hard);
+    Du[j] = du;
+    Dl[j] = dl;
+    Ds[j] = ds;
+    Einv[j] = einv;
+    d[j] = du + dl - (du - dl) * (du - dl) * einv;
   }
 }
 
@@ -860,21 +924,28 @@ bool Factorize(const OcpQp& qp, double reg, double rel_reg, Workspace* w) {
 /// Newton step: backward vector sweep, forward sweep, row steps. O(Σ (nx+nu)² + rows).
 void SolveNewton(const OcpQp& qp, Workspace* w) {
   const int n = qp.horizon();
-  // Row elimination: g = (z r_p − r_c)/t, f, e.
-  for (int j = 0; j < w->num_rows; ++j) {
-    const size_t js = static_cast<size_t>(j);
-    const double gu = w->has_hi[js] ? (w->zu[j] * w->rpu[j] - w->rcu[j]) / w->tu[j] : 0.0;
-    const double gl = w->has_lo[js] ? (w->zl[j] * w->rpl[j] - w->rcl[j]) / w->tl[j] : 0.0;
-    w->gu[j] = gu;
-    w->gl[j] = gl;
-    if (w->soft[js]) {
-      const double gs = -w->rcs[j] / w->s[j];
-      w->gs[j] = gs;
-      const double f = -w->rs[j] + gu + gl + gs;
-      w->f[j] = f;
-      w->e[j] = gu - gl - (w->Du[j] - w->Dl[j]) * f * w->Einv[j];
-    } else {
-      w->e[j] = gu - gl;
+  // Row elimination: g = (z r_p − r_c)/t, f, e. Branch-free (see ComputeRowDiagonals): a
+  // missing side has z = r_p = r_c = 0, t = 1, so g = 0; a hard row has r_s = r_cs = 0 and
+  // E⁻¹ = 0, so g_s = 0 and e = g_u − g_l.
+  const int rows = w->num_rows;
+  {
+    const double *tl = w->tl.data(), *tu = w->tu.data(), *zl = w->zl.data(), *zu = w->zu.data();
+    const double *sl = w->s.data(), *msoft = w->msoft.data();
+    const double *rpl = w->rpl.data(), *rpu = w->rpu.data(), *rs = w->rs.data();
+    const double *rcl = w->rcl.data(), *rcu = w->rcu.data(), *rcs = w->rcs.data();
+    const double *Du = w->Du.data(), *Dl = w->Dl.data(), *Einv = w->Einv.data();
+    double *gl = w->gl.data(), *gu = w->gu.data(), *gs = w->gs.data(), *f = w->f.data(),
+           *e = w->e.data();
+    for (int j = 0; j < rows; ++j) {
+      const double guj = (zu[j] * rpu[j] - rcu[j]) / tu[j];
+      const double glj = (zl[j] * rpl[j] - rcl[j]) / tl[j];
+      const double gsj = -rcs[j] / (sl[j] + (1.0 - msoft[j]));
+      const double fj = -rs[j] + guj + glj + gsj;
+      gu[j] = guj;
+      gl[j] = glj;
+      gs[j] = gsj;
+      f[j] = fj;
+      e[j] = guj - glj - (Du[j] - Dl[j]) * fj * Einv[j];
     }
   }
   // g̃ = r_w + Σ a e per stage.
@@ -903,59 +974,87 @@ void SolveNewton(const OcpQp& qp, Workspace* w) {
     const Stage& s = w->stages[static_cast<size_t>(k)];
     RowValues(qp.stages[static_cast<size_t>(k)], s, s.dx, s.du, &w->dv);
   }
-  for (int j = 0; j < w->num_rows; ++j) {
-    const size_t js = static_cast<size_t>(j);
-    const double dv = w->dv[j];
-    double ds = 0.0;
-    if (w->soft[js]) {
-      ds = (w->f[j] + (w->Du[j] - w->Dl[j]) * dv) * w->Einv[j];
-      w->ds[j] = ds;
-      w->dzs[j] = w->gs[j] - w->Ds[j] * ds;
-    }
-    if (w->has_hi[js]) {
-      w->dtu[j] = -w->rpu[j] - dv + ds;
-      w->dzu[j] = w->gu[j] + w->Du[j] * (dv - ds);
-    }
-    if (w->has_lo[js]) {
-      w->dtl[j] = -w->rpl[j] + dv + ds;
-      w->dzl[j] = w->gl[j] - w->Dl[j] * (dv + ds);
+  {
+    // Branch-free: zero steps for missing sides (m = 0, g = D = 0) and hard slacks (E⁻¹ = 0).
+    const double *dvp = w->dv.data(), *f = w->f.data(), *gs = w->gs.data(), *gu = w->gu.data(),
+                 *gl = w->gl.data();
+    const double *Du = w->Du.data(), *Dl = w->Dl.data(), *Ds = w->Ds.data(), *Einv = w->Einv.data();
+    const double *rpu = w->rpu.data(), *rpl = w->rpl.data(), *mlo = w->mlo.data(),
+                 *mhi = w->mhi.data();
+    double *ds = w->ds.data(), *dzs = w->dzs.data(), *dtu = w->dtu.data(), *dzu = w->dzu.data(),
+           *dtl = w->dtl.data(), *dzl = w->dzl.data();
+    for (int j = 0; j < rows; ++j) {
+      const double dv = dvp[j];
+      const double dsj = (f[j] + (Du[j] - Dl[j]) * dv) * Einv[j];
+      ds[j] = dsj;
+      dzs[j] = gs[j] - Ds[j] * dsj;
+      dtu[j] = mhi[j] * (-rpu[j] - dv + dsj);
+      dzu[j] = gu[j] + Du[j] * (dv - dsj);
+      dtl[j] = mlo[j] * (-rpl[j] + dv + dsj);
+      dzl[j] = gl[j] - Dl[j] * (dv + dsj);
     }
   }
 }
 
 /// Largest α keeping every slack and multiplier non-negative (+inf when none limits). O(rows).
-double MaxStep(const Workspace& w) {
-  double alpha = std::numeric_limits<double>::infinity();
-  auto limit = [&alpha](double value, double step) {
-    if (step < 0.0) alpha = std::min(alpha, -value / step);
-  };
-  for (int j = 0; j < w.num_rows; ++j) {
-    const size_t js = static_cast<size_t>(j);
-    if (w.has_hi[js]) {
-      limit(w.tu[j], w.dtu[j]);
-      limit(w.zu[j], w.dzu[j]);
+/// Branch-free: a side without a finite bound (and the slack pair of a hard row) has zero
+/// steps, which never limit; the step's sign is data-dependent and mispredicted a third of the
+/// time as a branch.
+template <typename V, int L>
+SWARMPC_KERNEL double MaxStepImpl(const Workspace& w) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  double alpha = kInf;
+  const int rows = w.num_rows;
+  const double* __restrict__ val[6] = {w.tu.data(), w.zu.data(), w.tl.data(),
+                                       w.zl.data(), w.s.data(),  w.zs.data()};
+  const double* __restrict__ step[6] = {w.dtu.data(), w.dzu.data(), w.dtl.data(),
+                                        w.dzl.data(), w.ds.data(),  w.dzs.data()};
+  // L rows at a time with vector compare, select and min (a scalar ternary compiles to a
+  // branch), then the remaining rows.
+  V inf;
+  for (int q = 0; q < L; ++q) inf[q] = kInf;
+  V acc = inf;
+  const int body = rows - rows % L;
+  for (int a = 0; a < 6; ++a) {
+    const double* __restrict__ v = val[a];
+    const double* __restrict__ d = step[a];
+    for (int j = 0; j < body; j += L) {
+      V dj, vj;  // unaligned loads (a template argument loses the typedef's alignment)
+      __builtin_memcpy(&dj, d + j, sizeof(V));
+      __builtin_memcpy(&vj, v + j, sizeof(V));
+      const V limit = dj < 0.0 ? -vj / dj : inf;
+      acc = limit < acc ? limit : acc;
     }
-    if (w.has_lo[js]) {
-      limit(w.tl[j], w.dtl[j]);
-      limit(w.zl[j], w.dzl[j]);
-    }
-    if (w.soft[js]) {
-      limit(w.s[j], w.ds[j]);
-      limit(w.zs[j], w.dzs[j]);
+    for (int j = body; j < rows; ++j) {
+      if (d[j] < 0.0) alpha = std::min(alpha, -v[j] / d[j]);
     }
   }
+  for (int q = 0; q < L; ++q) alpha = std::min(alpha, acc[q]);
   return alpha;
 }
 
+typedef double Double2 __attribute__((vector_size(16)));
+typedef double Double4a __attribute__((vector_size(32)));
+
+__attribute__((target("avx2,fma"))) double MaxStepAvx2(const Workspace& w) {
+  return MaxStepImpl<Double4a, 4>(w);
+}
+
+double MaxStep(const Workspace& w) { return w.avx2 ? MaxStepAvx2(w) : MaxStepImpl<Double2, 2>(w); }
+
 /// Mean complementarity after a step of length α along the current direction. O(rows).
+/// Sides without a bound have z = 0 and zero steps, hard rows s = z_s = 0: they add nothing.
 double MuAfterStep(const Workspace& w, double alpha) {
   if (w.num_pairs == 0) return 0.0;
   double sum = 0.0;
-  for (int j = 0; j < w.num_rows; ++j) {
-    const size_t js = static_cast<size_t>(j);
-    if (w.has_hi[js]) sum += (w.tu[j] + alpha * w.dtu[j]) * (w.zu[j] + alpha * w.dzu[j]);
-    if (w.has_lo[js]) sum += (w.tl[j] + alpha * w.dtl[j]) * (w.zl[j] + alpha * w.dzl[j]);
-    if (w.soft[js]) sum += (w.s[j] + alpha * w.ds[j]) * (w.zs[j] + alpha * w.dzs[j]);
+  const int rows = w.num_rows;
+  const double *tu = w.tu.data(), *zu = w.zu.data(), *tl = w.tl.data(), *zl = w.zl.data();
+  const double *dtu = w.dtu.data(), *dzu = w.dzu.data(), *dtl = w.dtl.data(), *dzl = w.dzl.data();
+  const double *s = w.s.data(), *zs = w.zs.data(), *ds = w.ds.data(), *dzs = w.dzs.data();
+  for (int j = 0; j < rows; ++j) {
+    sum += (tu[j] + alpha * dtu[j]) * (zu[j] + alpha * dzu[j]) +
+           (tl[j] + alpha * dtl[j]) * (zl[j] + alpha * dzl[j]) +
+           (s[j] + alpha * ds[j]) * (zs[j] + alpha * dzs[j]);
   }
   return sum / w.num_pairs;
 }
@@ -1134,7 +1233,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
   // Structure: rebuild the workspace only when sizes or bound patterns change.
   ComputeSignature(qp, &w.new_signature);
   if (w.new_signature != w.signature) {
-    Setup(qp, &w);
+    Setup(qp, settings_.use_avx2 && CpuHasAvx2Fma(), &w);
     w.signature = w.new_signature;
   }
   LoadData(qp, &w);
@@ -1364,11 +1463,10 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
     // before stationarity has converged leave barrier terms of 1e20 and more, and the Newton
     // steps lose the accuracy to finish (the iteration stalls).
     const double target = std::max(sigma * w.mu, 1e-3 * tol * ps * ds);
-    for (int j = 0; j < w.num_rows; ++j) {
-      const size_t js = static_cast<size_t>(j);
-      w.rcu[j] = w.has_hi[js] ? w.tu[j] * w.zu[j] + w.dtu[j] * w.dzu[j] - target : 0.0;
-      w.rcl[j] = w.has_lo[js] ? w.tl[j] * w.zl[j] + w.dtl[j] * w.dzl[j] - target : 0.0;
-      w.rcs[j] = w.soft[js] ? w.s[j] * w.zs[j] + w.ds[j] * w.dzs[j] - target : 0.0;
+    for (int j = 0; j < w.num_rows; ++j) {  // branch-free: the masks zero missing pairs
+      w.rcu[j] = w.mhi[j] * (w.tu[j] * w.zu[j] + w.dtu[j] * w.dzu[j] - target);
+      w.rcl[j] = w.mlo[j] * (w.tl[j] * w.zl[j] + w.dtl[j] * w.dzl[j] - target);
+      w.rcs[j] = w.msoft[j] * (w.s[j] * w.zs[j] + w.ds[j] * w.dzs[j] - target);
     }
     SolveNewton(qp, &w);
     const double alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
@@ -1391,21 +1489,13 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
         s.pi += alpha * s.dpi;
       }
     }
-    for (int j = 0; j < w.num_rows; ++j) {
-      const size_t js = static_cast<size_t>(j);
-      if (w.has_hi[js]) {
-        w.tu[j] += alpha * w.dtu[j];
-        w.zu[j] += alpha * w.dzu[j];
-      }
-      if (w.has_lo[js]) {
-        w.tl[j] += alpha * w.dtl[j];
-        w.zl[j] += alpha * w.dzl[j];
-      }
-      if (w.soft[js]) {
-        w.s[j] += alpha * w.ds[j];
-        w.zs[j] += alpha * w.dzs[j];
-      }
-    }
+    // Missing sides and hard slacks have zero steps: they stay at t = 1, z = 0 and s = 0.
+    w.tu += alpha * w.dtu;
+    w.zu += alpha * w.dzu;
+    w.tl += alpha * w.dtl;
+    w.zl += alpha * w.dzl;
+    w.s += alpha * w.ds;
+    w.zs += alpha * w.dzs;
   }
 
   // Result.

@@ -341,6 +341,41 @@ TEST(RiccatiQpSolverTest, SolvesOfTheSameStructureDoNotAllocate) {
 #endif
 }
 
+// The fixed-size kernels (12 states / 4 inputs, 6 / 3) exist for the baseline x86-64 target and
+// for AVX2 + FMA; on a CPU with AVX2 both run here and must agree to rounding (without AVX2 both
+// solves take the baseline path).
+TEST(RiccatiQpSolverTest, BaselineAndAvx2KernelsAgree) {
+  std::mt19937 rng(29);
+  RiccatiQpSolverSettings baseline_settings;
+  baseline_settings.use_avx2 = false;
+  int compared = 0;
+  for (const auto& [nx, nu] : {std::pair{12, 4}, std::pair{6, 3}}) {
+    for (int trial = 0; trial < 12; ++trial) {
+      testing::RandomOcpQpOptions o;
+      o.horizon = 5 + trial;
+      o.nx = nx;
+      o.nu = nu;
+      o.ng = trial % 3;
+      o.soft_probability = trial % 2 == 0 ? 0.3 : 0.0;
+      o.margin = trial % 2 == 0 ? 0.5 : 0.05;
+      const OcpQp qp = testing::RandomOcpQp(o, rng);
+      RiccatiQpSolver wide, baseline(baseline_settings);
+      OcpQpSolution a, b;
+      const QpSummary sa = wide.Solve(qp, Tight(), &a);
+      const QpSummary sb = baseline.Solve(qp, Tight(), &b);
+      ASSERT_TRUE(sa.ok()) << sa.BriefReport();
+      ASSERT_TRUE(sb.ok()) << sb.BriefReport();
+      const double scale = std::max(1.0, std::max(Scale(a.x), Scale(a.u)));
+      EXPECT_LT(MaxAbsDiff(a.x, b.x), 1e-6 * scale) << nx << "x" << nu << " trial " << trial;
+      EXPECT_LT(MaxAbsDiff(a.u, b.u), 1e-6 * scale) << nx << "x" << nu << " trial " << trial;
+      EXPECT_NEAR(a.objective, b.objective, 1e-8 * std::max(1.0, std::abs(b.objective)));
+      EXPECT_LT(ComputeKktResiduals(qp, b).MaxRelative(), 1e-8);
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 24);
+}
+
 TEST(RiccatiQpSolverTest, FlopCountGrowsLinearlyInTheHorizon) {
   OcpQp a, b;
   a.Resize(10, 12, 4, 4);

@@ -24,6 +24,10 @@ struct RiccatiQpSolverSettings {
   /// Diagonal regularisation added to the input block of every Riccati stage (keeps R̃ PD
   /// when R is only semidefinite after rounding).
   double regularization = 1e-12;
+  /// Use the AVX2 + FMA kernels (the same arithmetic on wider vectors) when the CPU has them;
+  /// false forces the baseline x86-64 (SSE2) kernels, e.g. to test both. Results agree to
+  /// rounding.
+  bool use_avx2 = true;
 };
 
 /// Solves an `OcpQp` by a primal-dual interior-point method with Mehrotra's predictor-corrector.

@@ -1469,7 +1469,22 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
       w.rcs[j] = w.msoft[j] * (w.s[j] * w.zs[j] + w.ds[j] * w.dzs[j] - target);
     }
     SolveNewton(qp, &w);
-    const double alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
+    double alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
+    // Safeguard of the second-order correction: when the corrected step would raise the mean
+    // complementarity, take the plain centred Newton step instead (target max(σ, 0.1)·μ, no
+    // Δt_aff Δz_aff term). Seen on soft rows at their bound, where the row's slack and the soft
+    // slack traded places every other iteration and the iteration cycled for 200 iterations
+    // with primal and dual residuals at rounding level.
+    if (MuAfterStep(w, alpha) > w.mu) {
+      const double centred = std::max(std::max(sigma, 0.1) * w.mu, 1e-3 * tol * ps * ds);
+      for (int j = 0; j < w.num_rows; ++j) {
+        w.rcu[j] = w.mhi[j] * (w.tu[j] * w.zu[j] - centred);
+        w.rcl[j] = w.mlo[j] * (w.tl[j] * w.zl[j] - centred);
+        w.rcs[j] = w.msoft[j] * (w.s[j] * w.zs[j] - centred);
+      }
+      SolveNewton(qp, &w);
+      alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
+    }
     // Stall guard: a warm start can leave a row jammed against the boundary with a large
     // multiplier, and then every step is tiny. After 3 such steps in a row, re-centre the
     // slacks and multipliers (primal kept) and continue; at most twice per solve.

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <random>
 #include <string>
 #include <thread>
@@ -15,6 +16,7 @@
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/vehicle.h"
 #include "swarmpc/qp/ipopt_qp_solver.h"
+#include "swarmpc/qp/qp_benchmark.h"
 
 // Counting malloc calls (this test binary only; AddressSanitizer brings its own allocator).
 #if !defined(__SANITIZE_ADDRESS__)
@@ -374,6 +376,31 @@ TEST(RiccatiQpSolverTest, BaselineAndAvx2KernelsAgree) {
     }
   }
   EXPECT_EQ(compared, 24);
+}
+
+// A QP of the centralised controller's SQP (rectangle-swap, drone 1; 5 soft half-space rows per
+// stage, most of them one-sided) on which Mehrotra's corrector made the iteration cycle: the
+// row's own slack and its soft slack traded places every other iteration, primal and dual
+// residuals stayed at rounding level and the complementarity never fell (200 iterations,
+// kMaxIterations, cold and warm). The corrector's safeguard falls back to the centred step.
+TEST(RiccatiQpSolverTest, SoftRowsAtTheirBoundDoNotMakeTheIterationCycle) {
+  std::ifstream in(std::string(SWARMPC_SOURCE_DIR) + "/src/qp/testdata/centralized_sqp_stall.txt");
+  ASSERT_TRUE(in.good());
+  OcpQp qp;
+  std::string error;
+  ASSERT_TRUE(ReadOcpQpDump(in, &qp, &error)) << error;
+  ASSERT_TRUE(qp.IsValid(&error)) << error;
+  RiccatiQpSolver riccati;
+  OcpQpSolution ours;
+  const QpSummary so = riccati.Solve(qp, Cold(), &ours);
+  ASSERT_TRUE(so.ok()) << so.BriefReport();
+  EXPECT_LT(so.iterations, 40);
+  EXPECT_LT(ComputeKktResiduals(qp, ours).MaxRelative(), 1e-8);
+  IpoptQpSolver ipopt;
+  OcpQpSolution ref;
+  const QpSummary sr = ipopt.Solve(qp, Cold(), &ref);
+  ASSERT_TRUE(sr.ok()) << sr.BriefReport();
+  EXPECT_NEAR(ours.objective, ref.objective, 1e-6 * std::max(1.0, std::abs(ref.objective)));
 }
 
 TEST(RiccatiQpSolverTest, FlopCountGrowsLinearlyInTheHorizon) {

@@ -48,10 +48,10 @@ endforeach()
 
 add_library(swarmpc ${SWARMPC_SOURCES})
 # The structured QP solver's small dense kernels: let GCC reassociate the dot products so it
-# can vectorise them (no -ffinite-math-only: the solver tests for inf/NaN). Measured: 25% fewer
-# instructions per interior-point iteration on the firefly QP.
+# can vectorise them, and fuse multiply-adds (ISO C++ mode turns contraction off; the AVX2
+# kernels need it to emit FMAs). No -ffinite-math-only: the solver tests for inf/NaN.
 set_source_files_properties(src/qp/riccati_qp_solver.cc PROPERTIES
-  COMPILE_OPTIONS "-fassociative-math;-fno-signed-zeros;-fno-trapping-math")
+  COMPILE_OPTIONS "-fassociative-math;-fno-signed-zeros;-fno-trapping-math;-ffp-contract=fast")
 add_library(swarmpc::swarmpc ALIAS swarmpc)
 target_include_directories(swarmpc PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>

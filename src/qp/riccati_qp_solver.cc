@@ -44,6 +44,7 @@ struct RiccatiQpSolver::Workspace {
     VectorXd rx, ru, rdyn, gx, gu;
     // Barrier-augmented Hessian blocks, dynamics [A B], Riccati factors.
     MatrixXd Qb, Sb, Rb, AB, ABt, PAB, M, Lr, K, P;
+    VectorXd Linv;  // 1 / diag(L) (fixed-size kernels: multiplications instead of divisions)
     VectorXd p, kk, pc, re, tmp_x, tmp_u;
     // General rows as sparse lists (rebuilt from C, D every solve; capacity set at setup):
     // row i's entries are g_col/g_val[g_begin[i] .. g_begin[i+1]), column c < nx is x_c,
@@ -264,53 +265,33 @@ struct StageKernels {
 // the baseline target. The 8-byte alignment makes loads and stores through it unaligned ones.
 typedef double Double4 __attribute__((vector_size(32), aligned(8)));
 
-/// A column of R doubles held in vector registers while it accumulates axpys: R/4 vectors and
-/// R%4 scalars (the compiler's own vectoriser picks the wrong loop in these nests).
-template <int R>
-struct ColumnAccumulator {
-  static constexpr int Q = R / 4, T = R % 4;
-  Double4 v[Q > 0 ? Q : 1];
-  double t[T > 0 ? T : 1];
-
-  SWARMPC_KERNEL void Zero() {
-    for (int q = 0; q < Q; ++q) v[q] = Double4{0.0, 0.0, 0.0, 0.0};
-    for (int i = 0; i < T; ++i) t[i] = 0.0;
+/// out[i] (= 0 or +=) Σ_{k<K} x[k·ldx + i] · a[k] for rows i ∈ [4·q0, R): a sum of K columns
+/// of x (R rows each) weighted by a, four rows at a time. The loop over k is innermost, so each
+/// four-row block accumulates in one register (an array of accumulators indexed in an outer
+/// loop was kept on the stack), and the blocks are independent chains the CPU overlaps.
+template <int R, int K, bool kAdd>
+SWARMPC_KERNEL void WeightedColumnSum(const double* __restrict__ x, int ldx,
+                                      const double* __restrict__ a, double* __restrict__ out,
+                                      int q0 = 0) {
+  constexpr int Q = R / 4;
+  for (int q = q0; q < Q; ++q) {
+    Double4 acc =
+        kAdd ? *reinterpret_cast<const Double4*>(out + 4 * q) : Double4{0.0, 0.0, 0.0, 0.0};
+    for (int k = 0; k < K; ++k)
+      acc += *reinterpret_cast<const Double4*>(x + k * ldx + 4 * q) * a[k];
+    *reinterpret_cast<Double4*>(out + 4 * q) = acc;
   }
-  SWARMPC_KERNEL void Load(const double* p) {
-    for (int q = 0; q < Q; ++q) v[q] = *reinterpret_cast<const Double4*>(p + 4 * q);
-    for (int i = 0; i < T; ++i) t[i] = p[4 * Q + i];
+  for (int i = 4 * Q; i < R; ++i) {
+    double acc = kAdd ? out[i] : 0.0;
+    for (int k = 0; k < K; ++k) acc += x[k * ldx + i] * a[k];
+    out[i] = acc;
   }
-  /// this += a·x[0..R)
-  SWARMPC_KERNEL void Axpy(const double* x, double a) {
-    for (int q = 0; q < Q; ++q) v[q] += *reinterpret_cast<const Double4*>(x + 4 * q) * a;
-    for (int i = 0; i < T; ++i) t[i] += x[4 * Q + i] * a;
-  }
-  SWARMPC_KERNEL void Store(double* p) const {
-    for (int q = 0; q < Q; ++q) *reinterpret_cast<Double4*>(p + 4 * q) = v[q];
-    for (int i = 0; i < T; ++i) p[4 * Q + i] = t[i];
-  }
-  /// The same on entries [4 q0, R) only (the rest is left alone).
-  SWARMPC_KERNEL void ZeroFrom(int q0) {
-    for (int q = q0; q < Q; ++q) v[q] = Double4{0.0, 0.0, 0.0, 0.0};
-    for (int i = 0; i < T; ++i) t[i] = 0.0;
-  }
-  SWARMPC_KERNEL void AxpyFrom(int q0, const double* x, double a) {
-    for (int q = q0; q < Q; ++q) v[q] += *reinterpret_cast<const Double4*>(x + 4 * q) * a;
-    for (int i = 0; i < T; ++i) t[i] += x[4 * Q + i] * a;
-  }
-  SWARMPC_KERNEL void StoreFrom(int q0, double* p) const {
-    for (int q = q0; q < Q; ++q) *reinterpret_cast<Double4*>(p + 4 * q) = v[q];
-    for (int i = 0; i < T; ++i) p[4 * Q + i] = t[i];
-  }
-};
+}
 
 template <int R, int C>
 SWARMPC_KERNEL void MatVecAdd(const double* __restrict__ a, const double* __restrict__ x,
                               double* __restrict__ y) {  // y += A x, A column-major R×C
-  ColumnAccumulator<R> acc;
-  acc.Load(y);
-  for (int c = 0; c < C; ++c) acc.Axpy(a + c * R, x[c]);
-  acc.Store(y);
+  WeightedColumnSum<R, C, true>(a, R, x, y);
 }
 template <int R, int C>
 SWARMPC_KERNEL void MatTVecAdd(const double* __restrict__ a, const double* __restrict__ x,
@@ -355,23 +336,17 @@ struct FixedStageKernels {
     double* __restrict__ m = s.M.data();
     // PAB(:, c) = Σ_k P'(:, k) (A B)(k, c). Stage 0 needs only the input columns.
     for (int c = first ? NX : 0; c < NW; ++c) {
-      ColumnAccumulator<NXN> acc;
-      acc.Zero();
-      for (int k = 0; k < NXN; ++k) acc.Axpy(pn + k * NXN, ab[c * NXN + k]);
-      acc.Store(pab + c * NXN);
+      WeightedColumnSum<NXN, NXN, false>(pn, NXN, ab + c * NXN, pab + c * NXN);
     }
     // M(:, c) = Σ_k ABt(:, k) PAB(k, c), lower triangle only (rows ≥ c, rounded down to a
     // whole vector): M is symmetric and what follows reads rows ≥ column only. The entries
     // above are stale and never read.
     for (int c = first ? NX : 0; c < NW; ++c) {
-      const int q0 = c / 4;
-      ColumnAccumulator<NW> acc;
-      acc.ZeroFrom(q0);
-      for (int k = 0; k < NXN; ++k) acc.AxpyFrom(q0, abt + k * NW, pab[c * NXN + k]);
-      acc.StoreFrom(q0, m + c * NW);
+      WeightedColumnSum<NW, NXN, false>(abt, NW, pab + c * NXN, m + c * NW, c / 4);
     }
     // R̃ = R̄ + M_uu + regularisation, factored in place: L (lower) in Lr.
     double* l = s.Lr.data();
+    double* linv = s.Linv.data();
     const double* rb = s.Rb.data();
     for (int c = 0; c < NU; ++c) {
       for (int r = 0; r < NU; ++r) l[c * NU + r] = rb[c * NU + r] + m[(NX + c) * NW + NX + r];
@@ -383,10 +358,12 @@ struct FixedStageKernels {
       if (!(d > 0.0) || !std::isfinite(d)) return false;
       d = std::sqrt(d);
       l[j * NU + j] = d;
+      const double dinv = 1.0 / d;
+      linv[j] = dinv;
       for (int i = j + 1; i < NU; ++i) {
         double v = l[j * NU + i];
         for (int k = 0; k < j; ++k) v -= l[k * NU + i] * l[k * NU + j];
-        l[j * NU + i] = v / d;
+        l[j * NU + i] = v * dinv;
       }
     }
     if (first) return true;
@@ -397,7 +374,7 @@ struct FixedStageKernels {
       for (int i = 0; i < NU; ++i) {
         double v = sb[c * NU + i] + m[c * NW + NX + i];
         for (int k = 0; k < i; ++k) v -= l[k * NU + i] * g[c * NU + k];
-        g[c * NU + i] = v / l[i * NU + i];
+        g[c * NU + i] = v * linv[i];
       }
     }
     double* pk = s.P.data();
@@ -412,13 +389,15 @@ struct FixedStageKernels {
         check += v;
       }
     }
+    // K = −L⁻ᵀ G, solved for −K (then the sign is folded into the last multiplication).
     for (int c = 0; c < NX; ++c) {
+      double kc[NU];
       for (int i = NU - 1; i >= 0; --i) {
         double v = g[c * NU + i];
-        for (int k = i + 1; k < NU; ++k) v -= l[i * NU + k] * g[c * NU + k];
-        g[c * NU + i] = v / l[i * NU + i];
+        for (int k = i + 1; k < NU; ++k) v -= l[i * NU + k] * kc[k];
+        kc[i] = v * linv[i];
       }
-      for (int i = 0; i < NU; ++i) g[c * NU + i] = -g[c * NU + i];
+      for (int i = 0; i < NU; ++i) g[c * NU + i] = -kc[i];
     }
     return std::isfinite(check);
   }
@@ -455,17 +434,18 @@ struct FixedStageKernels {
     *cscale = cmax;
   }
 
-  /// kk = −R̃⁻¹ re by the two triangular solves with L.
-  static SWARMPC_KERNEL void SolveR(const double* l, const double* re, double* kk) {
+  /// kk = −R̃⁻¹ re by the two triangular solves with L (linv = 1 / diag(L)).
+  static SWARMPC_KERNEL void SolveR(const double* l, const double* linv, const double* re,
+                                    double* kk) {
     for (int i = 0; i < NU; ++i) {
       double v = re[i];
       for (int k = 0; k < i; ++k) v -= l[k * NU + i] * kk[k];
-      kk[i] = v / l[i * NU + i];
+      kk[i] = v * linv[i];
     }
     for (int i = NU - 1; i >= 0; --i) {
       double v = kk[i];
       for (int k = i + 1; k < NU; ++k) v -= l[i * NU + k] * kk[k];
-      kk[i] = v / l[i * NU + i];
+      kk[i] = v * linv[i];
     }
     for (int i = 0; i < NU; ++i) kk[i] = -kk[i];
   }
@@ -479,7 +459,7 @@ struct FixedStageKernels {
     Gemv<NW, NXN>(s.ABt.data(), pc, abt_pc);
     double* re = s.re.data();
     for (int i = 0; i < NU; ++i) re[i] = s.gu[i] + abt_pc[NX + i];
-    SolveR(s.Lr.data(), re, s.kk.data());
+    SolveR(s.Lr.data(), s.Linv.data(), re, s.kk.data());
     if (!first) {
       double* p = s.p.data();
       for (int i = 0; i < NX; ++i) p[i] = s.gx[i] + abt_pc[i];
@@ -646,6 +626,7 @@ void Setup(const OcpQp& qp, bool avx2, Workspace* w) {
     s.ABt = MatrixXd::Zero(s.nx + s.nu, s.nxn);
     s.M = MatrixXd::Zero(s.nx + s.nu, s.nx + s.nu);
     s.Lr = MatrixXd::Zero(s.nu, s.nu);
+    s.Linv = VectorXd::Zero(s.nu);
     s.K = MatrixXd::Zero(s.nu, s.nx);
     s.P = MatrixXd::Zero(s.nx, s.nx);
     s.p = VectorXd::Zero(s.nx);

@@ -262,8 +262,9 @@ struct StageKernels {
 #define SWARMPC_KERNEL inline __attribute__((always_inline))
 
 // Four doubles as one vector (GCC vector extension): one AVX2 register, or two SSE2 ones on
-// the baseline target. The 8-byte alignment makes loads and stores through it unaligned ones.
-typedef double Double4 __attribute__((vector_size(32), aligned(8)));
+// the baseline target. Loads and stores go through memcpy (unaligned, no aliasing questions;
+// they compile to single vector moves).
+typedef double Double4 __attribute__((vector_size(32)));
 
 /// out[i] (= 0 or +=) Σ_{k<K} x[k·ldx + i] · a[k] for rows i ∈ [4·q0, R): a sum of K columns
 /// of x (R rows each) weighted by a, four rows at a time. The loop over k is innermost, so each
@@ -275,11 +276,14 @@ SWARMPC_KERNEL void WeightedColumnSum(const double* __restrict__ x, int ldx,
                                       int q0 = 0) {
   constexpr int Q = R / 4;
   for (int q = q0; q < Q; ++q) {
-    Double4 acc =
-        kAdd ? *reinterpret_cast<const Double4*>(out + 4 * q) : Double4{0.0, 0.0, 0.0, 0.0};
-    for (int k = 0; k < K; ++k)
-      acc += *reinterpret_cast<const Double4*>(x + k * ldx + 4 * q) * a[k];
-    *reinterpret_cast<Double4*>(out + 4 * q) = acc;
+    Double4 acc = {0.0, 0.0, 0.0, 0.0};
+    if (kAdd) __builtin_memcpy(&acc, out + 4 * q, sizeof(acc));
+    for (int k = 0; k < K; ++k) {
+      Double4 xk;
+      __builtin_memcpy(&xk, x + k * ldx + 4 * q, sizeof(xk));
+      acc += xk * a[k];
+    }
+    __builtin_memcpy(out + 4 * q, &acc, sizeof(acc));
   }
   for (int i = 4 * Q; i < R; ++i) {
     double acc = kAdd ? out[i] : 0.0;
@@ -1015,10 +1019,9 @@ SWARMPC_KERNEL double MaxStepImpl(const Workspace& w) {
 }
 
 typedef double Double2 __attribute__((vector_size(16)));
-typedef double Double4a __attribute__((vector_size(32)));
 
 __attribute__((target("avx2,fma"))) double MaxStepAvx2(const Workspace& w) {
-  return MaxStepImpl<Double4a, 4>(w);
+  return MaxStepImpl<Double4, 4>(w);
 }
 
 double MaxStep(const Workspace& w) { return w.avx2 ? MaxStepAvx2(w) : MaxStepImpl<Double2, 2>(w); }

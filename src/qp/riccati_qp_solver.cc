@@ -1043,6 +1043,21 @@ double MuAfterStep(const Workspace& w, double alpha) {
   return sum / w.num_pairs;
 }
 
+/// Complementarity residuals of the Newton right-hand side for `target` (r_c = t z − target,
+/// plus Mehrotra's second-order term Δt_aff Δz_aff of the current step when `second_order`;
+/// the step is not read otherwise). The masks zero the missing sides and hard rows' slack
+/// pairs. O(rows).
+void SetComplementarityTargets(double target, bool second_order, Workspace* w) {
+  for (int j = 0; j < w->num_rows; ++j) {  // (the compiler unswitches the invariant test)
+    const double su = second_order ? w->dtu[j] * w->dzu[j] : 0.0;
+    const double sl = second_order ? w->dtl[j] * w->dzl[j] : 0.0;
+    const double ss = second_order ? w->ds[j] * w->dzs[j] : 0.0;
+    w->rcu[j] = w->mhi[j] * (w->tu[j] * w->zu[j] + su - target);
+    w->rcl[j] = w->mlo[j] * (w->tl[j] * w->zl[j] + sl - target);
+    w->rcs[j] = w->msoft[j] * (w->s[j] * w->zs[j] + ss - target);
+  }
+}
+
 /// Farkas test for primal infeasibility on the current multipliers: with y = the hard rows'
 /// multipliers and the dynamics multipliers π, scaled to ‖·‖∞ = 1, the combination of the
 /// constraints must have (almost) zero gradient in (x, u) and a positive constant term
@@ -1433,11 +1448,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
       break;
     }
     // Predictor (affine scaling): complementarity target 0.
-    for (int j = 0; j < w.num_rows; ++j) {
-      w.rcu[j] = w.tu[j] * w.zu[j];
-      w.rcl[j] = w.tl[j] * w.zl[j];
-      w.rcs[j] = w.s[j] * w.zs[j];
-    }
+    SetComplementarityTargets(0.0, false, &w);
     SolveNewton(qp, &w);
     const double alpha_aff = std::min(1.0, MaxStep(w));
     const double mu_aff = MuAfterStep(w, alpha_aff);
@@ -1447,11 +1458,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
     // before stationarity has converged leave barrier terms of 1e20 and more, and the Newton
     // steps lose the accuracy to finish (the iteration stalls).
     const double target = std::max(sigma * w.mu, 1e-3 * tol * ps * ds);
-    for (int j = 0; j < w.num_rows; ++j) {  // branch-free: the masks zero missing pairs
-      w.rcu[j] = w.mhi[j] * (w.tu[j] * w.zu[j] + w.dtu[j] * w.dzu[j] - target);
-      w.rcl[j] = w.mlo[j] * (w.tl[j] * w.zl[j] + w.dtl[j] * w.dzl[j] - target);
-      w.rcs[j] = w.msoft[j] * (w.s[j] * w.zs[j] + w.ds[j] * w.dzs[j] - target);
-    }
+    SetComplementarityTargets(target, true, &w);
     SolveNewton(qp, &w);
     double alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
     // Safeguard of the second-order correction: when the corrected step would raise the mean
@@ -1461,11 +1468,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
     // with primal and dual residuals at rounding level.
     if (MuAfterStep(w, alpha) > w.mu) {
       const double centred = std::max(std::max(sigma, 0.1) * w.mu, 1e-3 * tol * ps * ds);
-      for (int j = 0; j < w.num_rows; ++j) {
-        w.rcu[j] = w.mhi[j] * (w.tu[j] * w.zu[j] - centred);
-        w.rcl[j] = w.mlo[j] * (w.tl[j] * w.zl[j] - centred);
-        w.rcs[j] = w.msoft[j] * (w.s[j] * w.zs[j] - centred);
-      }
+      SetComplementarityTargets(centred, false, &w);
       SolveNewton(qp, &w);
       alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
     }

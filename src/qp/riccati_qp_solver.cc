@@ -45,6 +45,7 @@ struct RiccatiQpSolver::Workspace {
     // Barrier-augmented Hessian blocks, dynamics [A B], Riccati factors.
     MatrixXd Qb, Sb, Rb, AB, ABt, PAB, M, Lr, K, P;
     VectorXd Linv;  // 1 / diag(L) (fixed-size kernels: multiplications instead of divisions)
+    MatrixXd Kt;    // Kᵀ (nx × nu), the blocked 12/4/12 kernels only
     VectorXd p, kk, pc, re, tmp_x, tmp_u;
     // General rows as sparse lists (rebuilt from C, D every solve; capacity set at setup):
     // row i's entries are g_col/g_val[g_begin[i] .. g_begin[i+1]), column c < nx is x_c,
@@ -75,7 +76,7 @@ struct RiccatiQpSolver::Workspace {
   // Row iterates.
   VectorXd tl, tu, zl, zu, s, zs;
   // Row residuals and eliminated quantities.
-  VectorXd v, rpl, rpu, rs, rcl, rcu, rcs, Du, Dl, Ds, Einv, d, e, f, gl, gu, gs;
+  VectorXd v, rpl, rpu, rs, tuinv, tlinv, sinv, Du, Dl, Ds, Einv, d, e, f, gl, gu, gs;
   // Row steps (and the affine ones kept for the corrector).
   VectorXd dv, dtl, dtu, dzl, dzu, ds, dzs;
   VectorXd dtl_a, dtu_a, dzl_a, dzu_a, ds_a, dzs_a;
@@ -292,6 +293,41 @@ SWARMPC_KERNEL void WeightedColumnSum(const double* __restrict__ x, int ldx,
   }
 }
 
+/// out(:, c) = Σ_{k<K} x(:, k) a(k, c) for the RB·4 rows [4·q0, 4·(q0 + RB)) of x and out and
+/// the CB columns c ∈ [c0, c0 + CB) of a and out (all column-major; leading dimensions ldx,
+/// lda, ldo). Register-blocked: RB·CB accumulators, and per k RB vector loads of x and CB
+/// broadcasts of a feed RB·CB multiply-adds (a column at a time needs two loads per
+/// multiply-add, and these products are bound by loads, not by arithmetic).
+template <int RB, int CB, int K>
+SWARMPC_KERNEL void BlockProduct(const double* __restrict__ x, int ldx,
+                                 const double* __restrict__ a, int lda, double* __restrict__ out,
+                                 int ldo, int q0, int c0) {
+  Double4 acc[RB][CB];
+#pragma GCC unroll 4
+  for (int q = 0; q < RB; ++q) {
+#pragma GCC unroll 4
+    for (int c = 0; c < CB; ++c) acc[q][c] = Double4{0.0, 0.0, 0.0, 0.0};
+  }
+  for (int k = 0; k < K; ++k) {
+    Double4 xk[RB];
+#pragma GCC unroll 4
+    for (int q = 0; q < RB; ++q) __builtin_memcpy(&xk[q], x + k * ldx + 4 * (q0 + q), 32);
+#pragma GCC unroll 4
+    for (int c = 0; c < CB; ++c) {
+      const double b = a[(c0 + c) * lda + k];
+#pragma GCC unroll 4
+      for (int q = 0; q < RB; ++q) acc[q][c] += xk[q] * b;
+    }
+  }
+#pragma GCC unroll 4
+  for (int q = 0; q < RB; ++q) {
+#pragma GCC unroll 4
+    for (int c = 0; c < CB; ++c) {
+      __builtin_memcpy(out + (c0 + c) * ldo + 4 * (q0 + q), &acc[q][c], 32);
+    }
+  }
+}
+
 template <int R, int C>
 SWARMPC_KERNEL void MatVecAdd(const double* __restrict__ a, const double* __restrict__ x,
                               double* __restrict__ y) {  // y += A x, A column-major R×C
@@ -318,10 +354,12 @@ SWARMPC_KERNEL double Dot(const double* a, const double* b) {
 /// branches that depend on the data (mispredicted branches cost more than the flops saved by
 /// skipping the zeros of [A B]), inner loops of fixed length that the compiler unrolls and
 /// vectorises (3 AVX2 or 6 SSE2 vectors per 12-vector). Same contracts; see there.
-/// Per stage: PAB = P'[A B] 12·12·16, M = [A B]ᵀPAB 16·16·12 (as axpys over the rows of
-/// [A B], kept transposed in ABt), Cholesky 4³/6, G = L⁻¹S̃ 4²·12/2, P = Q̄ + M_xx − GᵀG (one
-/// triangle) 12·13/2·4, K = −L⁻ᵀG 4²·12/2 multiply-adds.
-template <int NX, int NU, int NXN>
+/// Per stage: PAB = P'[A B] 12·12·16, M = [A B]ᵀPAB ≈ 16·16·12/2 + 16·12 (as axpys over the
+/// rows of [A B], kept transposed in ABt; the lower block triangle), Cholesky 4³/6,
+/// G = L⁻¹S̃ 4²·12/2, P = Q̄ + M_xx − GᵀG 12·12·4 (the lower block triangle), K = −L⁻ᵀG
+/// 4²·12/2 multiply-adds. With AVX2 at 12/4/12 the same work is register-blocked
+/// (`FactorBlocked`).
+template <int NX, int NU, int NXN, bool kWide>
 struct FixedStageKernels {
   static constexpr int NW = NX + NU;
 
@@ -329,6 +367,135 @@ struct FixedStageKernels {
   static SWARMPC_KERNEL void Gemv(const double* __restrict__ a, const double* __restrict__ x,
                                   double* __restrict__ y) {
     MatVecAdd<R, C>(a, x, y);
+  }
+
+  /// The multirotor's sizes (12 states, 4 inputs) get register-blocked kernels (see
+  /// `FactorBlocked`) when compiled for AVX2 (`kWide`: 16 vector registers of 4 doubles; on
+  /// SSE2 the 12 accumulators of 4 doubles would spill); other fixed sizes the column-at-a-time
+  /// ones.
+  static constexpr bool kBlocked = kWide && NX == 12 && NU == 4 && NXN == 12;
+
+  /// Cholesky R̃ = L Lᵀ of the 4×4 (lower triangle of) `r` into l, 1/diag(L) into linv.
+  /// False when R̃ is not positive definite.
+  static SWARMPC_KERNEL bool Cholesky(double* __restrict__ l, double* __restrict__ linv) {
+    for (int j = 0; j < NU; ++j) {
+      double d = l[j * NU + j];
+      for (int k = 0; k < j; ++k) d -= l[k * NU + j] * l[k * NU + j];
+      if (!(d > 0.0) || !std::isfinite(d)) return false;
+      d = std::sqrt(d);
+      l[j * NU + j] = d;
+      const double dinv = 1.0 / d;
+      linv[j] = dinv;
+      for (int i = j + 1; i < NU; ++i) {
+        double v = l[j * NU + i];
+        for (int k = 0; k < j; ++k) v -= l[k * NU + i] * l[k * NU + j];
+        l[j * NU + i] = v * dinv;
+      }
+    }
+    return true;
+  }
+
+  /// `Factor` for 12/4/12. The products are register-blocked (`BlockProduct`): PAB = P'[A B]
+  /// in 4-column blocks; of M = [A B]ᵀPAB the x columns' block-lower triangle (rows
+  /// 4·⌊c/4⌋ .. 11) and the u columns whole (M_xu, contiguous, and M_uu): the same number of
+  /// multiply-adds as the lower triangle, and S̃ᵀ = S̄ᵀ + M_xu comes out as columns. With
+  /// R̃⁻¹ = L⁻ᵀL⁻¹ formed once (4×4), Kᵀ = −S̃ᵀR̃⁻¹ and P = Q̄ + M_xx + S̃ᵀK are column
+  /// operations of independent vectors (the triangular solves per column were chains of
+  /// dependent divisions-by-multiplication the CPU could not overlap). P's upper triangle is
+  /// mirrored from the lower, so P is exactly symmetric.
+  static SWARMPC_KERNEL bool FactorBlocked(Stage& s, const double* __restrict__ pn,
+                                           const double* __restrict__ ab,
+                                           const double* __restrict__ abt, double* __restrict__ pab,
+                                           double* __restrict__ m, bool first, double reg,
+                                           double rel_reg) {
+    if (first) {
+      BlockProduct<3, 4, 12>(pn, 12, ab, 12, pab, 12, 0, 12);
+      BlockProduct<1, 4, 12>(abt, NW, pab, 12, m, NW, 3, 12);
+    } else {
+      for (int c0 = 0; c0 < NW; c0 += 4) BlockProduct<3, 4, 12>(pn, 12, ab, 12, pab, 12, 0, c0);
+      BlockProduct<3, 4, 12>(abt, NW, pab, 12, m, NW, 0, 0);
+      BlockProduct<2, 4, 12>(abt, NW, pab, 12, m, NW, 1, 4);
+      BlockProduct<1, 4, 12>(abt, NW, pab, 12, m, NW, 2, 8);
+      BlockProduct<2, 4, 12>(abt, NW, pab, 12, m, NW, 0, 12);
+      BlockProduct<2, 4, 12>(abt, NW, pab, 12, m, NW, 2, 12);
+    }
+    double* __restrict__ l = s.Lr.data();
+    double* __restrict__ linv = s.Linv.data();
+    const double* __restrict__ rb = s.Rb.data();
+    for (int c = 0; c < NU; ++c) {
+      for (int r = c; r < NU; ++r) l[c * NU + r] = rb[c * NU + r] + m[(NX + c) * NW + NX + r];
+    }
+    for (int i = 0; i < NU; ++i) l[i * NU + i] += reg + rel_reg * std::abs(l[i * NU + i]);
+    if (!Cholesky(l, linv)) return false;
+    if (first) return true;
+    // Gᵀ = S̃ᵀL⁻ᵀ with S̃ᵀ = S̄ᵀ + M_xu (12 × 4): column i of Gᵀ is row i of G = L⁻¹S̃, the
+    // forward substitution done for all 12 columns of S̃ at once (the same operations as a
+    // column at a time, in the same order: identical rounding).
+    alignas(32) double gt[NX * NU];
+    const double* __restrict__ sb = s.Sb.data();
+    for (int i = 0; i < NU; ++i) {
+      for (int r = 0; r < NX; ++r) gt[i * NX + r] = sb[r * NU + i] + m[(NX + i) * NW + r];
+    }
+    for (int i = 0; i < NU; ++i) {
+      for (int q = 0; q < NX / 4; ++q) {
+        Double4 v;
+        __builtin_memcpy(&v, gt + i * NX + 4 * q, 32);
+        for (int k = 0; k < i; ++k) {
+          Double4 gk;
+          __builtin_memcpy(&gk, gt + k * NX + 4 * q, 32);
+          v -= gk * l[k * NU + i];
+        }
+        v *= linv[i];
+        __builtin_memcpy(gt + i * NX + 4 * q, &v, 32);
+      }
+    }
+    // P(:, c) = Q̄(:, c) + M(:, c) − Σ_i Gᵀ(:, i) G(i, c) for the rows of blocks ≥ ⌊c/4⌋.
+    double* __restrict__ pk = s.P.data();
+    const double* __restrict__ qb = s.Qb.data();
+    Double4 check = {0.0, 0.0, 0.0, 0.0};  // non-finite if any entry is
+    for (int c = 0; c < NX; ++c) {
+      for (int q = c / 4; q < NX / 4; ++q) {
+        Double4 acc, mq;
+        __builtin_memcpy(&acc, qb + c * NX + 4 * q, 32);
+        __builtin_memcpy(&mq, m + c * NW + 4 * q, 32);
+        acc += mq;
+        for (int i = 0; i < NU; ++i) {
+          Double4 gi;
+          __builtin_memcpy(&gi, gt + i * NX + 4 * q, 32);
+          acc -= gi * gt[i * NX + c];
+        }
+        __builtin_memcpy(pk + c * NX + 4 * q, &acc, 32);
+        check += acc;
+      }
+    }
+    for (int c = 1; c < NX; ++c) {
+      for (int r = 0; r < c; ++r) pk[c * NX + r] = pk[r * NX + c];
+    }
+    // Kᵀ = −Gᵀ... by the backward substitution with Lᵀ on the columns of Gᵀ: −K = L⁻ᵀG,
+    // again all 12 columns at once; stored as Kᵀ (for Backward's Kᵀre) and K (Forward's K dx).
+    double* __restrict__ kt = s.Kt.data();
+    for (int i = NU - 1; i >= 0; --i) {
+      for (int q = 0; q < NX / 4; ++q) {
+        Double4 v;
+        __builtin_memcpy(&v, gt + i * NX + 4 * q, 32);
+        for (int k = i + 1; k < NU; ++k) {
+          Double4 kk;
+          __builtin_memcpy(&kk, kt + k * NX + 4 * q, 32);
+          v -= kk * l[i * NU + k];
+        }
+        v *= linv[i];
+        __builtin_memcpy(kt + i * NX + 4 * q, &v, 32);
+      }
+    }
+    double* __restrict__ kmat = s.K.data();
+    for (int i = 0; i < NU; ++i) {
+      for (int r = 0; r < NX; ++r) {
+        const double v = -kt[i * NX + r];
+        kt[i * NX + r] = v;
+        kmat[r * NU + i] = v;
+      }
+    }
+    return std::isfinite(check[0] + check[1] + check[2] + check[3]);
   }
 
   static SWARMPC_KERNEL bool Factor(Stage& s, const Stage& next, bool first, double reg,
@@ -339,6 +506,7 @@ struct FixedStageKernels {
     double* __restrict__ pab = s.PAB.data();
     double* __restrict__ m = s.M.data();
     // PAB(:, c) = Σ_k P'(:, k) (A B)(k, c). Stage 0 needs only the input columns.
+    if constexpr (kBlocked) return FactorBlocked(s, pn, ab, abt, pab, m, first, reg, rel_reg);
     for (int c = first ? NX : 0; c < NW; ++c) {
       WeightedColumnSum<NXN, NXN, false>(pn, NXN, ab + c * NXN, pab + c * NXN);
     }
@@ -463,6 +631,16 @@ struct FixedStageKernels {
     Gemv<NW, NXN>(s.ABt.data(), pc, abt_pc);
     double* re = s.re.data();
     for (int i = 0; i < NU; ++i) re[i] = s.gu[i] + abt_pc[NX + i];
+    if constexpr (kBlocked) {
+      // kk = −R̃⁻¹ re, p = g̃_x + Aᵀpc + Kᵀ re: column sums of independent vectors.
+      SolveR(s.Lr.data(), s.Linv.data(), re, s.kk.data());
+      if (!first) {
+        double* p = s.p.data();
+        for (int i = 0; i < NX; ++i) p[i] = s.gx[i] + abt_pc[i];
+        WeightedColumnSum<NX, NU, true>(s.Kt.data(), NX, re, p);
+      }
+      return;
+    }
     SolveR(s.Lr.data(), s.Linv.data(), re, s.kk.data());
     if (!first) {
       double* p = s.p.data();
@@ -492,7 +670,8 @@ struct FixedStageKernels {
 /// `PickKernels` when the CPU has both). Rounding differs between the two in the last bits.
 template <int NX, int NU, int NXN>
 struct FixedStageKernelsFor {
-  using K = FixedStageKernels<NX, NU, NXN>;
+  using K = FixedStageKernels<NX, NU, NXN, false>;
+  using W = FixedStageKernels<NX, NU, NXN, true>;
   static bool Factor(Stage& s, const Stage& next, bool first, double reg, double rel_reg) {
     return K::Factor(s, next, first, reg, rel_reg);
   }
@@ -506,19 +685,19 @@ struct FixedStageKernelsFor {
   __attribute__((target("avx2,fma"))) static bool FactorAvx2(Stage& s, const Stage& next,
                                                              bool first, double reg,
                                                              double rel_reg) {
-    return K::Factor(s, next, first, reg, rel_reg);
+    return W::Factor(s, next, first, reg, rel_reg);
   }
   __attribute__((target("avx2,fma"))) static void ResidualAvx2(const OcpQpStage& st, Stage& s,
                                                                const Stage* prev, const Stage* next,
                                                                double* cscale) {
-    K::Residual(st, s, prev, next, cscale);
+    W::Residual(st, s, prev, next, cscale);
   }
   __attribute__((target("avx2,fma"))) static void BackwardAvx2(Stage& s, const Stage& next,
                                                                bool first) {
-    K::Backward(s, next, first);
+    W::Backward(s, next, first);
   }
   __attribute__((target("avx2,fma"))) static void ForwardAvx2(Stage& s, Stage& next, bool first) {
-    K::Forward(s, next, first);
+    W::Forward(s, next, first);
   }
 };
 
@@ -632,6 +811,7 @@ void Setup(const OcpQp& qp, bool avx2, Workspace* w) {
     s.Lr = MatrixXd::Zero(s.nu, s.nu);
     s.Linv = VectorXd::Zero(s.nu);
     s.K = MatrixXd::Zero(s.nu, s.nx);
+    s.Kt = MatrixXd::Zero(s.nx, s.nu);
     s.P = MatrixXd::Zero(s.nx, s.nx);
     s.p = VectorXd::Zero(s.nx);
     s.kk = VectorXd::Zero(s.nu);
@@ -647,8 +827,8 @@ void Setup(const OcpQp& qp, bool avx2, Workspace* w) {
   w->num_rows = rows;
   for (VectorXd* vec :
        {&w->lo,    &w->bound_scale, &w->hi,  &w->rho,   &w->sig,   &w->tl,    &w->tu,    &w->zl,
-        &w->zu,    &w->s,           &w->zs,  &w->v,     &w->rpl,   &w->rpu,   &w->rs,    &w->rcl,
-        &w->rcu,   &w->rcs,         &w->Du,  &w->Dl,    &w->Ds,    &w->Einv,  &w->d,     &w->e,
+        &w->zu,    &w->s,           &w->zs,  &w->v,     &w->rpl,   &w->rpu,   &w->rs,    &w->tuinv,
+        &w->tlinv, &w->sinv,        &w->Du,  &w->Dl,    &w->Ds,    &w->Einv,  &w->d,     &w->e,
         &w->f,     &w->gl,          &w->gu,  &w->gs,    &w->dv,    &w->dtl,   &w->dtu,   &w->dzl,
         &w->dzu,   &w->ds,          &w->dzs, &w->dtl_a, &w->dtu_a, &w->dzl_a, &w->dzu_a, &w->ds_a,
         &w->dzs_a, &w->y,           &w->mlo, &w->mhi,   &w->msoft}) {
@@ -761,6 +941,56 @@ void AddRowTranspose(const OcpQpStage& /*st*/, const Stage& s, const VectorXd& y
 
 double InfNorm(const VectorXd& v) { return v.size() > 0 ? v.lpNorm<Eigen::Infinity>() : 0.0; }
 
+/// Reductions of `RowResidualsImpl`.
+struct RowMeasures {
+  double pres = 0, dres = 0, dscale = 0, gap = 0, sum = 0, zmax = 0;
+};
+
+/// Row residuals r_pu, r_pl, r_s and y = z_u − z_l of the current iterate, with their
+/// measures (see ComputeResiduals; `ps` is the primal scale). Branch-free over the masks (a
+/// side without a bound has t = 1, z = 0: its products vanish; a hard row has s = z_s = 0,
+/// ρ = σ = 0). A NaN anywhere in the rows makes `pres` NaN (max alone would drop it). O(rows).
+SWARMPC_KERNEL RowMeasures RowResidualsImpl(Workspace& w, double ps) {
+  const int rows = w.num_rows;
+  const double *v = w.v.data(), *lo = w.lo.data(), *hi = w.hi.data();
+  const double *tl = w.tl.data(), *tu = w.tu.data(), *zl = w.zl.data(), *zu = w.zu.data();
+  const double *sl = w.s.data(), *zs = w.zs.data(), *rho = w.rho.data(), *sig = w.sig.data();
+  const double *mlo = w.mlo.data(), *mhi = w.mhi.data(), *msoft = w.msoft.data();
+  const double* bscale = w.bound_scale.data();
+  double *rpu = w.rpu.data(), *rpl = w.rpl.data(), *rs = w.rs.data(), *y = w.y.data();
+  double pres = 0, dres = 0, dscale = 0, gap = 0, sum = 0, zmax = 0, all = 0;
+  // ivdep: the arrays are distinct (see RowDiagonalsImpl).
+#pragma GCC ivdep
+  for (int j = 0; j < rows; ++j) {
+    const double row_factor = ps / std::max(ps, bscale[j]);
+    const double ru = mhi[j] * (v[j] - sl[j] - hi[j] + tu[j]);
+    const double rl = mlo[j] * (lo[j] - v[j] - sl[j] + tl[j]);
+    rpu[j] = ru;
+    rpl[j] = rl;
+    pres = std::max(pres, std::max(std::abs(ru), std::abs(rl)) * row_factor);
+    const double cu = tu[j] * zu[j], cl = tl[j] * zl[j], cs = sl[j] * zs[j];
+    gap = std::max(gap, std::max(cu, std::max(cl, cs)));
+    sum += cu + cl + cs;
+    zmax = std::max(zmax, std::max(zu[j], zl[j]));
+    const double penalty = rho[j] * sl[j] + sig[j];
+    const double r = msoft[j] * (penalty - zu[j] - zl[j] - zs[j]);
+    rs[j] = r;
+    dres = std::max(dres, std::abs(r));
+    const double yj = zu[j] - zl[j];
+    y[j] = yj;
+    // The dual scale counts the row's net multiplier (an equality row has both z large).
+    dscale = std::max(dscale, std::max(penalty, std::abs(yj)));
+    all += ru + rl + r;
+  }
+  if (!std::isfinite(all)) pres = std::numeric_limits<double>::quiet_NaN();
+  return {pres, dres, dscale, gap, sum, zmax};
+}
+
+__attribute__((target("avx2,fma"))) RowMeasures RowResidualsAvx2(Workspace& w, double ps) {
+  return RowResidualsImpl(w, ps);
+}
+RowMeasures RowResidualsBase(Workspace& w, double ps) { return RowResidualsImpl(w, ps); }
+
 /// Residuals and scales of the current iterate. O(Σ (nx+nu)² + rows).
 void ComputeResiduals(const OcpQp& qp, Workspace* w) {
   const int n = qp.horizon();
@@ -783,34 +1013,11 @@ void ComputeResiduals(const OcpQp& qp, Workspace* w) {
   // or a far bound (a 1e6 m flight volume) would keep it above any tolerance by rounding alone.
   if (w->num_rows > 0) pscale = std::max(pscale, InfNorm(w->v));
   const double ps = std::max(1.0, pscale);
-  double gap = 0, sum = 0, zmax = 0;
-  {
-    // Branch-free over the masks (a side without a bound has t = 1, z = 0: its products
-    // vanish; a hard row has s = z_s = 0, ρ = σ = 0).
-    const int rows = w->num_rows;
-    const double *v = w->v.data(), *lo = w->lo.data(), *hi = w->hi.data();
-    const double *tl = w->tl.data(), *tu = w->tu.data(), *zl = w->zl.data(), *zu = w->zu.data();
-    const double *sl = w->s.data(), *zs = w->zs.data(), *rho = w->rho.data(), *sig = w->sig.data();
-    const double *mlo = w->mlo.data(), *mhi = w->mhi.data(), *msoft = w->msoft.data();
-    const double* bscale = w->bound_scale.data();
-    double *rpu = w->rpu.data(), *rpl = w->rpl.data(), *rs = w->rs.data(), *y = w->y.data();
-    for (int j = 0; j < rows; ++j) {
-      const double row_factor = ps / std::max(ps, bscale[j]);
-      rpu[j] = mhi[j] * (v[j] - sl[j] - hi[j] + tu[j]);
-      rpl[j] = mlo[j] * (lo[j] - v[j] - sl[j] + tl[j]);
-      pres = std::max(pres, std::max(std::abs(rpu[j]), std::abs(rpl[j])) * row_factor);
-      const double cu = tu[j] * zu[j], cl = tl[j] * zl[j], cs = sl[j] * zs[j];
-      gap = std::max(gap, std::max(cu, std::max(cl, cs)));
-      sum += cu + cl + cs;
-      zmax = std::max(zmax, std::max(zu[j], zl[j]));
-      const double penalty = rho[j] * sl[j] + sig[j];
-      rs[j] = msoft[j] * (penalty - zu[j] - zl[j] - zs[j]);
-      dres = std::max(dres, std::abs(rs[j]));
-      y[j] = zu[j] - zl[j];
-      // The dual scale counts the row's net multiplier (an equality row has both z large).
-      dscale = std::max(dscale, std::max(penalty, std::abs(y[j])));
-    }
-  }
+  const RowMeasures rm = w->avx2 ? RowResidualsAvx2(*w, ps) : RowResidualsBase(*w, ps);
+  pres = std::max(pres, rm.pres);
+  dres = std::max(dres, rm.dres);
+  dscale = std::max(dscale, rm.dscale);
+  const double gap = rm.gap, sum = rm.sum, zmax = rm.zmax;
   // Stationarity: ∇f + dynamics multipliers + row multipliers.
   for (int k = 0; k <= n; ++k) {
     const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
@@ -830,21 +1037,31 @@ void ComputeResiduals(const OcpQp& qp, Workspace* w) {
   w->z_max = zmax;
 }
 
-/// The rows' barrier diagonals (depend on the iterate only). O(rows).
-void ComputeRowDiagonals(Workspace* w) {
+/// The rows' barrier diagonals and the reciprocals of the slacks (both depend on the iterate
+/// only: computed once per iteration for the two or three Newton solves). O(rows).
+SWARMPC_KERNEL void RowDiagonalsImpl(Workspace& w) {
   // Branch-free: a missing side has z = 0, t = 1 (D = 0); a hard row has s = z_s = 0 and gets
   // D_s = 0, E⁻¹ = 0 (the denominators are kept at ≥ 1 there by the 1 − m_soft terms).
-  const int rows = w->num_rows;
-  const double *tl = w->tl.data(), *tu = w->tu.data(), *zl = w->zl.data(), *zu = w->zu.data();
-  const double *sl = w->s.data(), *zs = w->zs.data(), *rho = w->rho.data(),
-               *msoft = w->msoft.data();
-  double *Du = w->Du.data(), *Dl = w->Dl.data(), *Ds = w->Ds.data(), *Einv = w->Einv.data(),
-         *d = w->d.data();
+  const int rows = w.num_rows;
+  const double* __restrict__ tl = w.tl.data(), * __restrict__ tu = w.tu.data(), * __restrict__ zl = w.zl.data(), * __restrict__ zu = w.zu.data();
+  const double *__restrict__ sl = w.s.data(), *__restrict__ zs = w.zs.data(),
+                             *__restrict__ rho = w.rho.data(), *__restrict__ msoft = w.msoft.data();
+  double *__restrict__ Du = w.Du.data(), *__restrict__ Dl = w.Dl.data(),
+                       *__restrict__ Ds = w.Ds.data(), *__restrict__ Einv = w.Einv.data(),
+                       *__restrict__ d = w.d.data();
+  double *__restrict__ tuinv = w.tuinv.data(), *__restrict__ tlinv = w.tlinv.data(),
+                       *__restrict__ sinv = w.sinv.data();
+  // ivdep: the arrays are distinct (GCC does not apply restrict to these locals, and the
+  // run-time alias checks it would need instead exceed its limit).
+#pragma GCC ivdep
   for (int j = 0; j < rows; ++j) {
-    const double du = zu[j] / tu[j], dl = zl[j] / tl[j];
     const double hard = 1.0 - msoft[j];
-    const double ds = zs[j] / (sl[j] + hard);
+    const double iu = 1.0 / tu[j], il = 1.0 / tl[j], is = 1.0 / (sl[j] + hard);
+    const double du = zu[j] * iu, dl = zl[j] * il, ds = zs[j] * is;
     const double einv = msoft[j] / (rho[j] + du + dl + ds + hard);
+    tuinv[j] = iu;
+    tlinv[j] = il;
+    sinv[j] = is;
     Du[j] = du;
     Dl[j] = dl;
     Ds[j] = ds;
@@ -852,6 +1069,99 @@ void ComputeRowDiagonals(Workspace* w) {
     d[j] = du + dl - (du - dl) * (du - dl) * einv;
   }
 }
+
+/// Row elimination of the Newton system for the complementarity target `target` (r_c = t z −
+/// target, plus Mehrotra's second-order term Δt Δz of the step in the workspace when
+/// `second_order`): g = (z r_p − r_c)/t, f, e. Branch-free (see RowDiagonalsImpl): a missing
+/// side has z = r_p = 0 and mask 0, so r_c = g = 0; a hard row has r_s = 0, mask 0 and E⁻¹ = 0,
+/// so g_s = 0 and e = g_u − g_l. O(rows).
+template <bool kSecondOrder>
+SWARMPC_KERNEL void RowEliminationLoop(Workspace& w, double target) {
+  const int rows = w.num_rows;
+  const double* __restrict__ tl = w.tl.data(), * __restrict__ tu = w.tu.data(), * __restrict__ zl = w.zl.data(), * __restrict__ zu = w.zu.data();
+  const double* __restrict__ sl = w.s.data(), * __restrict__ zs = w.zs.data();
+  const double *__restrict__ dtl = w.dtl.data(), *__restrict__ dtu = w.dtu.data(),
+                             *__restrict__ dzl = w.dzl.data(), *__restrict__ dzu = w.dzu.data(),
+                             *__restrict__ dsl = w.ds.data(), *__restrict__ dzs = w.dzs.data();
+  const double *__restrict__ mlo = w.mlo.data(), *__restrict__ mhi = w.mhi.data(),
+                             *__restrict__ msoft = w.msoft.data();
+  const double* __restrict__ rpl = w.rpl.data(), * __restrict__ rpu = w.rpu.data(), * __restrict__ rs = w.rs.data();
+  const double *__restrict__ tuinv = w.tuinv.data(), *__restrict__ tlinv = w.tlinv.data(),
+                             *__restrict__ sinv = w.sinv.data();
+  const double *__restrict__ Du = w.Du.data(), *__restrict__ Dl = w.Dl.data(),
+                             *__restrict__ Einv = w.Einv.data();
+  double* __restrict__ gl = w.gl.data(), * __restrict__ gu = w.gu.data(), * __restrict__ gs = w.gs.data(), * __restrict__ f = w.f.data(), * __restrict__ e = w.e.data();
+  // ivdep: the arrays are distinct (GCC does not apply restrict to these locals, and the
+  // run-time alias checks it would need instead exceed its limit).
+#pragma GCC ivdep
+  for (int j = 0; j < rows; ++j) {
+    // (The step is not read without the second-order term: it may be a failed solve's.)
+    const double su = kSecondOrder ? dtu[j] * dzu[j] : 0.0;
+    const double sl2 = kSecondOrder ? dtl[j] * dzl[j] : 0.0;
+    const double ss = kSecondOrder ? dsl[j] * dzs[j] : 0.0;
+    const double rcu = mhi[j] * (tu[j] * zu[j] + su - target);
+    const double rcl = mlo[j] * (tl[j] * zl[j] + sl2 - target);
+    const double rcs = msoft[j] * (sl[j] * zs[j] + ss - target);
+    const double guj = (zu[j] * rpu[j] - rcu) * tuinv[j];
+    const double glj = (zl[j] * rpl[j] - rcl) * tlinv[j];
+    const double gsj = -rcs * sinv[j];
+    const double fj = -rs[j] + guj + glj + gsj;
+    gu[j] = guj;
+    gl[j] = glj;
+    gs[j] = gsj;
+    f[j] = fj;
+    e[j] = guj - glj - (Du[j] - Dl[j]) * fj * Einv[j];
+  }
+}
+
+SWARMPC_KERNEL void RowEliminationImpl(Workspace& w, double target, bool second_order) {
+  if (second_order) {
+    RowEliminationLoop<true>(w, target);
+  } else {
+    RowEliminationLoop<false>(w, target);
+  }
+}
+
+/// Row steps from the row values' step dv. Branch-free: zero steps for missing sides (m = 0,
+/// g = D = 0) and hard slacks (E⁻¹ = 0). O(rows).
+SWARMPC_KERNEL void RowStepsImpl(Workspace& w) {
+  const int rows = w.num_rows;
+  const double* __restrict__ dvp = w.dv.data(), * __restrict__ f = w.f.data(), * __restrict__ gs = w.gs.data(), * __restrict__ gu = w.gu.data(), * __restrict__ gl = w.gl.data();
+  const double *__restrict__ Du = w.Du.data(), *__restrict__ Dl = w.Dl.data(),
+                             *__restrict__ Ds = w.Ds.data(), *__restrict__ Einv = w.Einv.data();
+  const double *__restrict__ rpu = w.rpu.data(), *__restrict__ rpl = w.rpl.data(),
+                             *__restrict__ mlo = w.mlo.data(), *__restrict__ mhi = w.mhi.data();
+  double *__restrict__ ds = w.ds.data(), *__restrict__ dzs = w.dzs.data(),
+                       *__restrict__ dtu = w.dtu.data(), *__restrict__ dzu = w.dzu.data(),
+                       *__restrict__ dtl = w.dtl.data(), *__restrict__ dzl = w.dzl.data();
+  // ivdep: the arrays are distinct (GCC does not apply restrict to these locals, and the
+  // run-time alias checks it would need instead exceed its limit).
+#pragma GCC ivdep
+  for (int j = 0; j < rows; ++j) {
+    const double dv = dvp[j];
+    const double dsj = (f[j] + (Du[j] - Dl[j]) * dv) * Einv[j];
+    ds[j] = dsj;
+    dzs[j] = gs[j] - Ds[j] * dsj;
+    dtu[j] = mhi[j] * (-rpu[j] - dv + dsj);
+    dzu[j] = gu[j] + Du[j] * (dv - dsj);
+    dtl[j] = mlo[j] * (-rpl[j] + dv + dsj);
+    dzl[j] = gl[j] - Dl[j] * (dv + dsj);
+  }
+}
+
+// The row loops for both instruction sets (see FixedStageKernelsFor), picked by w.avx2.
+__attribute__((target("avx2,fma"))) void RowDiagonalsAvx2(Workspace& w) { RowDiagonalsImpl(w); }
+void RowDiagonalsBase(Workspace& w) { RowDiagonalsImpl(w); }
+void ComputeRowDiagonals(Workspace* w) { w->avx2 ? RowDiagonalsAvx2(*w) : RowDiagonalsBase(*w); }
+__attribute__((target("avx2,fma"))) void RowEliminationAvx2(Workspace& w, double target,
+                                                            bool second_order) {
+  RowEliminationImpl(w, target, second_order);
+}
+void RowEliminationBase(Workspace& w, double target, bool second_order) {
+  RowEliminationImpl(w, target, second_order);
+}
+__attribute__((target("avx2,fma"))) void RowStepsAvx2(Workspace& w) { RowStepsImpl(w); }
+void RowStepsBase(Workspace& w) { RowStepsImpl(w); }
 
 /// Riccati factorisation of the Newton system's LQ problem. Per stage k < N:
 ///   PAB = P_{k+1}[A B]            nx'·nx'·(nx+nu) multiply-adds
@@ -905,33 +1215,14 @@ bool Factorize(const OcpQp& qp, double reg, double rel_reg, Workspace* w) {
   return true;
 }
 
-/// Right-hand side of the rows for complementarity targets (rcl, rcu, rcs) already set, then the
-/// Newton step: backward vector sweep, forward sweep, row steps. O(Σ (nx+nu)² + rows).
-void SolveNewton(const OcpQp& qp, Workspace* w) {
+/// The Newton step for the complementarity target `target` (see RowEliminationImpl): row
+/// elimination, backward vector sweep, forward sweep, row steps. O(Σ (nx+nu)² + rows).
+void SolveNewton(const OcpQp& qp, double target, bool second_order, Workspace* w) {
   const int n = qp.horizon();
-  // Row elimination: g = (z r_p − r_c)/t, f, e. Branch-free (see ComputeRowDiagonals): a
-  // missing side has z = r_p = r_c = 0, t = 1, so g = 0; a hard row has r_s = r_cs = 0 and
-  // E⁻¹ = 0, so g_s = 0 and e = g_u − g_l.
-  const int rows = w->num_rows;
-  {
-    const double *tl = w->tl.data(), *tu = w->tu.data(), *zl = w->zl.data(), *zu = w->zu.data();
-    const double *sl = w->s.data(), *msoft = w->msoft.data();
-    const double *rpl = w->rpl.data(), *rpu = w->rpu.data(), *rs = w->rs.data();
-    const double *rcl = w->rcl.data(), *rcu = w->rcu.data(), *rcs = w->rcs.data();
-    const double *Du = w->Du.data(), *Dl = w->Dl.data(), *Einv = w->Einv.data();
-    double *gl = w->gl.data(), *gu = w->gu.data(), *gs = w->gs.data(), *f = w->f.data(),
-           *e = w->e.data();
-    for (int j = 0; j < rows; ++j) {
-      const double guj = (zu[j] * rpu[j] - rcu[j]) / tu[j];
-      const double glj = (zl[j] * rpl[j] - rcl[j]) / tl[j];
-      const double gsj = -rcs[j] / (sl[j] + (1.0 - msoft[j]));
-      const double fj = -rs[j] + guj + glj + gsj;
-      gu[j] = guj;
-      gl[j] = glj;
-      gs[j] = gsj;
-      f[j] = fj;
-      e[j] = guj - glj - (Du[j] - Dl[j]) * fj * Einv[j];
-    }
+  if (w->avx2) {
+    RowEliminationAvx2(*w, target, second_order);
+  } else {
+    RowEliminationBase(*w, target, second_order);
   }
   // g̃ = r_w + Σ a e per stage.
   for (int k = 0; k <= n; ++k) {
@@ -959,25 +1250,10 @@ void SolveNewton(const OcpQp& qp, Workspace* w) {
     const Stage& s = w->stages[static_cast<size_t>(k)];
     RowValues(qp.stages[static_cast<size_t>(k)], s, s.dx, s.du, &w->dv);
   }
-  {
-    // Branch-free: zero steps for missing sides (m = 0, g = D = 0) and hard slacks (E⁻¹ = 0).
-    const double *dvp = w->dv.data(), *f = w->f.data(), *gs = w->gs.data(), *gu = w->gu.data(),
-                 *gl = w->gl.data();
-    const double *Du = w->Du.data(), *Dl = w->Dl.data(), *Ds = w->Ds.data(), *Einv = w->Einv.data();
-    const double *rpu = w->rpu.data(), *rpl = w->rpl.data(), *mlo = w->mlo.data(),
-                 *mhi = w->mhi.data();
-    double *ds = w->ds.data(), *dzs = w->dzs.data(), *dtu = w->dtu.data(), *dzu = w->dzu.data(),
-           *dtl = w->dtl.data(), *dzl = w->dzl.data();
-    for (int j = 0; j < rows; ++j) {
-      const double dv = dvp[j];
-      const double dsj = (f[j] + (Du[j] - Dl[j]) * dv) * Einv[j];
-      ds[j] = dsj;
-      dzs[j] = gs[j] - Ds[j] * dsj;
-      dtu[j] = mhi[j] * (-rpu[j] - dv + dsj);
-      dzu[j] = gu[j] + Du[j] * (dv - dsj);
-      dtl[j] = mlo[j] * (-rpl[j] + dv + dsj);
-      dzl[j] = gl[j] - Dl[j] * (dv + dsj);
-    }
+  if (w->avx2) {
+    RowStepsAvx2(*w);
+  } else {
+    RowStepsBase(*w);
   }
 }
 
@@ -1041,21 +1317,6 @@ double MuAfterStep(const Workspace& w, double alpha) {
            (s[j] + alpha * ds[j]) * (zs[j] + alpha * dzs[j]);
   }
   return sum / w.num_pairs;
-}
-
-/// Complementarity residuals of the Newton right-hand side for `target` (r_c = t z − target,
-/// plus Mehrotra's second-order term Δt_aff Δz_aff of the current step when `second_order`;
-/// the step is not read otherwise). The masks zero the missing sides and hard rows' slack
-/// pairs. O(rows).
-void SetComplementarityTargets(double target, bool second_order, Workspace* w) {
-  for (int j = 0; j < w->num_rows; ++j) {  // (the compiler unswitches the invariant test)
-    const double su = second_order ? w->dtu[j] * w->dzu[j] : 0.0;
-    const double sl = second_order ? w->dtl[j] * w->dzl[j] : 0.0;
-    const double ss = second_order ? w->ds[j] * w->dzs[j] : 0.0;
-    w->rcu[j] = w->mhi[j] * (w->tu[j] * w->zu[j] + su - target);
-    w->rcl[j] = w->mlo[j] * (w->tl[j] * w->zl[j] + sl - target);
-    w->rcs[j] = w->msoft[j] * (w->s[j] * w->zs[j] + ss - target);
-  }
 }
 
 /// Farkas test for primal infeasibility on the current multipliers: with y = the hard rows'
@@ -1448,8 +1709,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
       break;
     }
     // Predictor (affine scaling): complementarity target 0.
-    SetComplementarityTargets(0.0, false, &w);
-    SolveNewton(qp, &w);
+    SolveNewton(qp, 0.0, false, &w);
     const double alpha_aff = std::min(1.0, MaxStep(w));
     const double mu_aff = MuAfterStep(w, alpha_aff);
     const double sigma = w.mu > 0 ? std::pow(std::clamp(mu_aff / w.mu, 0.0, 1.0), 3) : 0.0;
@@ -1458,8 +1718,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
     // before stationarity has converged leave barrier terms of 1e20 and more, and the Newton
     // steps lose the accuracy to finish (the iteration stalls).
     const double target = std::max(sigma * w.mu, 1e-3 * tol * ps * ds);
-    SetComplementarityTargets(target, true, &w);
-    SolveNewton(qp, &w);
+    SolveNewton(qp, target, true, &w);
     double alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
     // Safeguard of the second-order correction: when the corrected step would raise the mean
     // complementarity, take the plain centred Newton step instead (target max(σ, 0.1)·μ, no
@@ -1468,8 +1727,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
     // with primal and dual residuals at rounding level.
     if (MuAfterStep(w, alpha) > w.mu) {
       const double centred = std::max(std::max(sigma, 0.1) * w.mu, 1e-3 * tol * ps * ds);
-      SetComplementarityTargets(centred, false, &w);
-      SolveNewton(qp, &w);
+      SolveNewton(qp, centred, false, &w);
       alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
     }
     // Stall guard: a warm start can leave a row jammed against the boundary with a large

@@ -1122,31 +1122,68 @@ SWARMPC_KERNEL void RowEliminationImpl(Workspace& w, double target, bool second_
   }
 }
 
-/// Row steps from the row values' step dv. Branch-free: zero steps for missing sides (m = 0,
-/// g = D = 0) and hard slacks (E⁻¹ = 0). O(rows).
-SWARMPC_KERNEL void RowStepsImpl(Workspace& w) {
+typedef double Double2 __attribute__((vector_size(16)));
+
+/// A row array's entries [j, j + lanes of V) as a V (Double4, Double2, or double for the scalar
+/// tails): unaligned, through memcpy. (By reference, not returned: a 32-byte vector passed by
+/// value in code compiled without AVX changes the ABI.)
+template <typename V>
+struct RowLanes {
+  V v;
+  SWARMPC_KERNEL RowLanes(const double* p, int j) { __builtin_memcpy(&v, p + j, sizeof(V)); }
+};
+template <typename V>
+SWARMPC_KERNEL void StoreLanes(double* p, int j, const V& v) {
+  __builtin_memcpy(p + j, &v, sizeof(V));
+}
+
+/// Row steps of rows [j, j + lanes of V) from the row values' step dv, and the smallest step
+/// length α = −value/step over their negative steps folded into `alpha`. Branch-free: zero
+/// steps for missing sides (m = 0, g = D = 0) and hard slacks (E⁻¹ = 0), and zero steps never
+/// limit (a data-dependent sign as a branch was mispredicted a third of the time).
+template <typename V>
+SWARMPC_KERNEL void RowStepsBlock(Workspace& w, int j, V& alpha) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const V dv = RowLanes<V>(w.dv.data(), j).v;
+  const V du = RowLanes<V>(w.Du.data(), j).v, dl = RowLanes<V>(w.Dl.data(), j).v;
+  const V ds = (RowLanes<V>(w.f.data(), j).v + (du - dl) * dv) * RowLanes<V>(w.Einv.data(), j).v;
+  const V dzs = RowLanes<V>(w.gs.data(), j).v - RowLanes<V>(w.Ds.data(), j).v * ds;
+  const V dtu = RowLanes<V>(w.mhi.data(), j).v * (-RowLanes<V>(w.rpu.data(), j).v - dv + ds);
+  const V dzu = RowLanes<V>(w.gu.data(), j).v + du * (dv - ds);
+  const V dtl = RowLanes<V>(w.mlo.data(), j).v * (-RowLanes<V>(w.rpl.data(), j).v + dv + ds);
+  const V dzl = RowLanes<V>(w.gl.data(), j).v - dl * (dv + ds);
+  StoreLanes(w.ds.data(), j, ds);
+  StoreLanes(w.dzs.data(), j, dzs);
+  StoreLanes(w.dtu.data(), j, dtu);
+  StoreLanes(w.dzu.data(), j, dzu);
+  StoreLanes(w.dtl.data(), j, dtl);
+  StoreLanes(w.dzl.data(), j, dzl);
+  const V inf = V{} + kInf;
+  auto fold = [&](const double* value, const V& step) {
+    const V limit = step < 0.0 ? -RowLanes<V>(value, j).v / step : inf;
+    alpha = limit < alpha ? limit : alpha;
+  };
+  fold(w.s.data(), ds);
+  fold(w.zs.data(), dzs);
+  fold(w.tu.data(), dtu);
+  fold(w.zu.data(), dzu);
+  fold(w.tl.data(), dtl);
+  fold(w.zl.data(), dzl);
+}
+
+/// All row steps and the largest α keeping every slack and multiplier non-negative (+inf when
+/// no step limits). L rows at a time with V, then the remaining rows. O(rows).
+template <typename V, int L>
+SWARMPC_KERNEL double RowStepsImpl(Workspace& w) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   const int rows = w.num_rows;
-  const double* __restrict__ dvp = w.dv.data(), * __restrict__ f = w.f.data(), * __restrict__ gs = w.gs.data(), * __restrict__ gu = w.gu.data(), * __restrict__ gl = w.gl.data();
-  const double *__restrict__ Du = w.Du.data(), *__restrict__ Dl = w.Dl.data(),
-                             *__restrict__ Ds = w.Ds.data(), *__restrict__ Einv = w.Einv.data();
-  const double *__restrict__ rpu = w.rpu.data(), *__restrict__ rpl = w.rpl.data(),
-                             *__restrict__ mlo = w.mlo.data(), *__restrict__ mhi = w.mhi.data();
-  double *__restrict__ ds = w.ds.data(), *__restrict__ dzs = w.dzs.data(),
-                       *__restrict__ dtu = w.dtu.data(), *__restrict__ dzu = w.dzu.data(),
-                       *__restrict__ dtl = w.dtl.data(), *__restrict__ dzl = w.dzl.data();
-  // ivdep: the arrays are distinct (GCC does not apply restrict to these locals, and the
-  // run-time alias checks it would need instead exceed its limit).
-#pragma GCC ivdep
-  for (int j = 0; j < rows; ++j) {
-    const double dv = dvp[j];
-    const double dsj = (f[j] + (Du[j] - Dl[j]) * dv) * Einv[j];
-    ds[j] = dsj;
-    dzs[j] = gs[j] - Ds[j] * dsj;
-    dtu[j] = mhi[j] * (-rpu[j] - dv + dsj);
-    dzu[j] = gu[j] + Du[j] * (dv - dsj);
-    dtl[j] = mlo[j] * (-rpl[j] + dv + dsj);
-    dzl[j] = gl[j] - Dl[j] * (dv + dsj);
-  }
+  V acc = V{} + kInf;
+  int j = 0;
+  for (; j + L <= rows; j += L) RowStepsBlock<V>(w, j, acc);
+  double alpha = kInf;
+  for (int q = 0; q < L; ++q) alpha = std::min(alpha, acc[q]);
+  for (; j < rows; ++j) RowStepsBlock<double>(w, j, alpha);
+  return alpha;
 }
 
 // The row loops for both instruction sets (see FixedStageKernelsFor), picked by w.avx2.
@@ -1160,8 +1197,10 @@ __attribute__((target("avx2,fma"))) void RowEliminationAvx2(Workspace& w, double
 void RowEliminationBase(Workspace& w, double target, bool second_order) {
   RowEliminationImpl(w, target, second_order);
 }
-__attribute__((target("avx2,fma"))) void RowStepsAvx2(Workspace& w) { RowStepsImpl(w); }
-void RowStepsBase(Workspace& w) { RowStepsImpl(w); }
+__attribute__((target("avx2,fma"))) double RowStepsAvx2(Workspace& w) {
+  return RowStepsImpl<Double4, 4>(w);
+}
+double RowStepsBase(Workspace& w) { return RowStepsImpl<Double2, 2>(w); }
 
 /// Riccati factorisation of the Newton system's LQ problem. Per stage k < N:
 ///   PAB = P_{k+1}[A B]            nx'·nx'·(nx+nu) multiply-adds
@@ -1216,8 +1255,10 @@ bool Factorize(const OcpQp& qp, double reg, double rel_reg, Workspace* w) {
 }
 
 /// The Newton step for the complementarity target `target` (see RowEliminationImpl): row
-/// elimination, backward vector sweep, forward sweep, row steps. O(Σ (nx+nu)² + rows).
-void SolveNewton(const OcpQp& qp, double target, bool second_order, Workspace* w) {
+/// elimination, backward vector sweep, forward sweep, row steps. Returns the largest step
+/// length that keeps the slacks and multipliers non-negative (+inf when none limits).
+/// O(Σ (nx+nu)² + rows).
+double SolveNewton(const OcpQp& qp, double target, bool second_order, Workspace* w) {
   const int n = qp.horizon();
   if (w->avx2) {
     RowEliminationAvx2(*w, target, second_order);
@@ -1250,57 +1291,8 @@ void SolveNewton(const OcpQp& qp, double target, bool second_order, Workspace* w
     const Stage& s = w->stages[static_cast<size_t>(k)];
     RowValues(qp.stages[static_cast<size_t>(k)], s, s.dx, s.du, &w->dv);
   }
-  if (w->avx2) {
-    RowStepsAvx2(*w);
-  } else {
-    RowStepsBase(*w);
-  }
+  return w->avx2 ? RowStepsAvx2(*w) : RowStepsBase(*w);
 }
-
-/// Largest α keeping every slack and multiplier non-negative (+inf when none limits). O(rows).
-/// Branch-free: a side without a finite bound (and the slack pair of a hard row) has zero
-/// steps, which never limit; the step's sign is data-dependent and mispredicted a third of the
-/// time as a branch.
-template <typename V, int L>
-SWARMPC_KERNEL double MaxStepImpl(const Workspace& w) {
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  double alpha = kInf;
-  const int rows = w.num_rows;
-  const double* __restrict__ val[6] = {w.tu.data(), w.zu.data(), w.tl.data(),
-                                       w.zl.data(), w.s.data(),  w.zs.data()};
-  const double* __restrict__ step[6] = {w.dtu.data(), w.dzu.data(), w.dtl.data(),
-                                        w.dzl.data(), w.ds.data(),  w.dzs.data()};
-  // L rows at a time with vector compare, select and min (a scalar ternary compiles to a
-  // branch), then the remaining rows.
-  V inf;
-  for (int q = 0; q < L; ++q) inf[q] = kInf;
-  V acc = inf;
-  const int body = rows - rows % L;
-  for (int a = 0; a < 6; ++a) {
-    const double* __restrict__ v = val[a];
-    const double* __restrict__ d = step[a];
-    for (int j = 0; j < body; j += L) {
-      V dj, vj;  // unaligned loads (a template argument loses the typedef's alignment)
-      __builtin_memcpy(&dj, d + j, sizeof(V));
-      __builtin_memcpy(&vj, v + j, sizeof(V));
-      const V limit = dj < 0.0 ? -vj / dj : inf;
-      acc = limit < acc ? limit : acc;
-    }
-    for (int j = body; j < rows; ++j) {
-      if (d[j] < 0.0) alpha = std::min(alpha, -v[j] / d[j]);
-    }
-  }
-  for (int q = 0; q < L; ++q) alpha = std::min(alpha, acc[q]);
-  return alpha;
-}
-
-typedef double Double2 __attribute__((vector_size(16)));
-
-__attribute__((target("avx2,fma"))) double MaxStepAvx2(const Workspace& w) {
-  return MaxStepImpl<Double4, 4>(w);
-}
-
-double MaxStep(const Workspace& w) { return w.avx2 ? MaxStepAvx2(w) : MaxStepImpl<Double2, 2>(w); }
 
 /// Mean complementarity after a step of length α along the current direction. O(rows).
 /// Sides without a bound have z = 0 and zero steps, hard rows s = z_s = 0: they add nothing.
@@ -1709,8 +1701,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
       break;
     }
     // Predictor (affine scaling): complementarity target 0.
-    SolveNewton(qp, 0.0, false, &w);
-    const double alpha_aff = std::min(1.0, MaxStep(w));
+    const double alpha_aff = std::min(1.0, SolveNewton(qp, 0.0, false, &w));
     const double mu_aff = MuAfterStep(w, alpha_aff);
     const double sigma = w.mu > 0 ? std::pow(std::clamp(mu_aff / w.mu, 0.0, 1.0), 3) : 0.0;
     // Corrector with centring σμ and the second-order term Δt_aff Δz_aff. The target never
@@ -1718,8 +1709,8 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
     // before stationarity has converged leave barrier terms of 1e20 and more, and the Newton
     // steps lose the accuracy to finish (the iteration stalls).
     const double target = std::max(sigma * w.mu, 1e-3 * tol * ps * ds);
-    SolveNewton(qp, target, true, &w);
-    double alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
+    double alpha =
+        std::min(1.0, settings_.fraction_to_boundary * SolveNewton(qp, target, true, &w));
     // Safeguard of the second-order correction: when the corrected step would raise the mean
     // complementarity, take the plain centred Newton step instead (target max(σ, 0.1)·μ, no
     // Δt_aff Δz_aff term). Seen on soft rows at their bound, where the row's slack and the soft
@@ -1727,8 +1718,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
     // with primal and dual residuals at rounding level.
     if (MuAfterStep(w, alpha) > w.mu) {
       const double centred = std::max(std::max(sigma, 0.1) * w.mu, 1e-3 * tol * ps * ds);
-      SolveNewton(qp, centred, false, &w);
-      alpha = std::min(1.0, settings_.fraction_to_boundary * MaxStep(w));
+      alpha = std::min(1.0, settings_.fraction_to_boundary * SolveNewton(qp, centred, false, &w));
     }
     // Stall guard: a warm start can leave a row jammed against the boundary with a large
     // multiplier, and then every step is tiny. After 3 such steps in a row, re-centre the

@@ -941,55 +941,109 @@ void AddRowTranspose(const OcpQpStage& /*st*/, const Stage& s, const VectorXd& y
 
 double InfNorm(const VectorXd& v) { return v.size() > 0 ? v.lpNorm<Eigen::Infinity>() : 0.0; }
 
-/// Reductions of `RowResidualsImpl`.
+// The row kernels below pass 32-byte vectors by value between force-inlined helpers, which
+// GCC flags (-Wpsabi) as an ABI change in code compiled without AVX; they are internal
+// (anonymous namespace) and always inlined, so no call with that ABI ever exists. (To the end
+// of the file: GCC reports it where the templates are instantiated, at the end.)
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+typedef double Double2 __attribute__((vector_size(16)));
+
+/// A row array's entries [j, j + lanes of V) as a V (Double4, Double2, or double for the scalar
+/// tails): unaligned, through memcpy. (By reference, not returned: a 32-byte vector passed by
+/// value in code compiled without AVX changes the ABI.)
+template <typename V>
+struct RowLanes {
+  V v;
+  SWARMPC_KERNEL RowLanes(const double* p, int j) { __builtin_memcpy(&v, p + j, sizeof(V)); }
+};
+template <typename V>
+SWARMPC_KERNEL void StoreLanes(double* p, int j, const V& v) {
+  __builtin_memcpy(p + j, &v, sizeof(V));
+}
+
+/// Reductions of `RowResidualsImpl` (maxima and sums), per lane of V.
+template <typename V>
+struct RowMeasuresT {
+  V pres{}, dres{}, dscale{}, gap{}, sum{}, zmax{}, all{};
+};
 struct RowMeasures {
   double pres = 0, dres = 0, dscale = 0, gap = 0, sum = 0, zmax = 0;
 };
 
-/// Row residuals r_pu, r_pl, r_s and y = z_u − z_l of the current iterate, with their
-/// measures (see ComputeResiduals; `ps` is the primal scale). Branch-free over the masks (a
-/// side without a bound has t = 1, z = 0: its products vanish; a hard row has s = z_s = 0,
-/// ρ = σ = 0). A NaN anywhere in the rows makes `pres` NaN (max alone would drop it). O(rows).
+// Element-wise max and abs for V.
+template <typename V>
+SWARMPC_KERNEL V MaxV(const V& a, const V& b) {
+  return a > b ? a : b;
+}
+template <typename V>
+SWARMPC_KERNEL V AbsV(const V& a) {
+  return a < 0.0 ? -a : a;
+}
+
+/// Row residuals r_pu, r_pl, r_s and y = z_u − z_l of rows [j, j + lanes of V) of the current
+/// iterate, with their measures folded into `m` (see ComputeResiduals; `ps` is the primal
+/// scale). Branch-free over the masks (a side without a bound has t = 1, z = 0: its products
+/// vanish; a hard row has s = z_s = 0, ρ = σ = 0).
+template <typename V>
+SWARMPC_KERNEL void RowResidualsBlock(Workspace& w, int j, double ps, RowMeasuresT<V>& m) {
+  const V v = RowLanes<V>(w.v.data(), j).v, sl = RowLanes<V>(w.s.data(), j).v;
+  const V tu = RowLanes<V>(w.tu.data(), j).v, tl = RowLanes<V>(w.tl.data(), j).v;
+  const V zu = RowLanes<V>(w.zu.data(), j).v, zl = RowLanes<V>(w.zl.data(), j).v;
+  const V zs = RowLanes<V>(w.zs.data(), j).v;
+  const V bscale = RowLanes<V>(w.bound_scale.data(), j).v;
+  const V psv = V{} + ps;
+  const V row_factor = psv / MaxV(psv, bscale);
+  const V ru = RowLanes<V>(w.mhi.data(), j).v * (v - sl - RowLanes<V>(w.hi.data(), j).v + tu);
+  const V rl = RowLanes<V>(w.mlo.data(), j).v * (RowLanes<V>(w.lo.data(), j).v - v - sl + tl);
+  StoreLanes(w.rpu.data(), j, ru);
+  StoreLanes(w.rpl.data(), j, rl);
+  m.pres = MaxV(m.pres, MaxV(AbsV(ru), AbsV(rl)) * row_factor);
+  const V cu = tu * zu, cl = tl * zl, cs = sl * zs;
+  m.gap = MaxV(m.gap, MaxV(cu, MaxV(cl, cs)));
+  m.sum += cu + cl + cs;
+  m.zmax = MaxV(m.zmax, MaxV(zu, zl));
+  const V penalty = RowLanes<V>(w.rho.data(), j).v * sl + RowLanes<V>(w.sig.data(), j).v;
+  const V r = RowLanes<V>(w.msoft.data(), j).v * (penalty - zu - zl - zs);
+  StoreLanes(w.rs.data(), j, r);
+  m.dres = MaxV(m.dres, AbsV(r));
+  const V y = zu - zl;
+  StoreLanes(w.y.data(), j, y);
+  // The dual scale counts the row's net multiplier (an equality row has both z large).
+  m.dscale = MaxV(m.dscale, MaxV(penalty, AbsV(y)));
+  m.all += ru + rl + r;
+}
+
+/// `RowResidualsBlock` over all rows, L at a time with V, then the remaining rows. A NaN
+/// anywhere in the rows makes `pres` NaN (the maxima alone would drop it). O(rows).
+template <typename V, int L>
 SWARMPC_KERNEL RowMeasures RowResidualsImpl(Workspace& w, double ps) {
   const int rows = w.num_rows;
-  const double *v = w.v.data(), *lo = w.lo.data(), *hi = w.hi.data();
-  const double *tl = w.tl.data(), *tu = w.tu.data(), *zl = w.zl.data(), *zu = w.zu.data();
-  const double *sl = w.s.data(), *zs = w.zs.data(), *rho = w.rho.data(), *sig = w.sig.data();
-  const double *mlo = w.mlo.data(), *mhi = w.mhi.data(), *msoft = w.msoft.data();
-  const double* bscale = w.bound_scale.data();
-  double *rpu = w.rpu.data(), *rpl = w.rpl.data(), *rs = w.rs.data(), *y = w.y.data();
-  double pres = 0, dres = 0, dscale = 0, gap = 0, sum = 0, zmax = 0, all = 0;
-  // ivdep: the arrays are distinct (see RowDiagonalsImpl).
-#pragma GCC ivdep
-  for (int j = 0; j < rows; ++j) {
-    const double row_factor = ps / std::max(ps, bscale[j]);
-    const double ru = mhi[j] * (v[j] - sl[j] - hi[j] + tu[j]);
-    const double rl = mlo[j] * (lo[j] - v[j] - sl[j] + tl[j]);
-    rpu[j] = ru;
-    rpl[j] = rl;
-    pres = std::max(pres, std::max(std::abs(ru), std::abs(rl)) * row_factor);
-    const double cu = tu[j] * zu[j], cl = tl[j] * zl[j], cs = sl[j] * zs[j];
-    gap = std::max(gap, std::max(cu, std::max(cl, cs)));
-    sum += cu + cl + cs;
-    zmax = std::max(zmax, std::max(zu[j], zl[j]));
-    const double penalty = rho[j] * sl[j] + sig[j];
-    const double r = msoft[j] * (penalty - zu[j] - zl[j] - zs[j]);
-    rs[j] = r;
-    dres = std::max(dres, std::abs(r));
-    const double yj = zu[j] - zl[j];
-    y[j] = yj;
-    // The dual scale counts the row's net multiplier (an equality row has both z large).
-    dscale = std::max(dscale, std::max(penalty, std::abs(yj)));
-    all += ru + rl + r;
+  RowMeasuresT<V> mv;
+  RowMeasuresT<double> m;
+  int j = 0;
+  for (; j + L <= rows; j += L) RowResidualsBlock<V>(w, j, ps, mv);
+  for (int q = 0; q < L; ++q) {
+    m.pres = std::max(m.pres, mv.pres[q]);
+    m.dres = std::max(m.dres, mv.dres[q]);
+    m.dscale = std::max(m.dscale, mv.dscale[q]);
+    m.gap = std::max(m.gap, mv.gap[q]);
+    m.zmax = std::max(m.zmax, mv.zmax[q]);
+    m.sum += mv.sum[q];
+    m.all += mv.all[q];
   }
-  if (!std::isfinite(all)) pres = std::numeric_limits<double>::quiet_NaN();
-  return {pres, dres, dscale, gap, sum, zmax};
+  for (; j < rows; ++j) RowResidualsBlock<double>(w, j, ps, m);
+  RowMeasures out{m.pres, m.dres, m.dscale, m.gap, m.sum, m.zmax};
+  if (!std::isfinite(m.all)) out.pres = std::numeric_limits<double>::quiet_NaN();
+  return out;
 }
 
 __attribute__((target("avx2,fma"))) RowMeasures RowResidualsAvx2(Workspace& w, double ps) {
-  return RowResidualsImpl(w, ps);
+  return RowResidualsImpl<Double4, 4>(w, ps);
 }
-RowMeasures RowResidualsBase(Workspace& w, double ps) { return RowResidualsImpl(w, ps); }
+RowMeasures RowResidualsBase(Workspace& w, double ps) {
+  return RowResidualsImpl<Double2, 2>(w, ps);
+}
 
 /// Residuals and scales of the current iterate. O(Σ (nx+nu)² + rows).
 void ComputeResiduals(const OcpQp& qp, Workspace* w) {
@@ -1120,21 +1174,6 @@ SWARMPC_KERNEL void RowEliminationImpl(Workspace& w, double target, bool second_
   } else {
     RowEliminationLoop<false>(w, target);
   }
-}
-
-typedef double Double2 __attribute__((vector_size(16)));
-
-/// A row array's entries [j, j + lanes of V) as a V (Double4, Double2, or double for the scalar
-/// tails): unaligned, through memcpy. (By reference, not returned: a 32-byte vector passed by
-/// value in code compiled without AVX changes the ABI.)
-template <typename V>
-struct RowLanes {
-  V v;
-  SWARMPC_KERNEL RowLanes(const double* p, int j) { __builtin_memcpy(&v, p + j, sizeof(V)); }
-};
-template <typename V>
-SWARMPC_KERNEL void StoreLanes(double* p, int j, const V& v) {
-  __builtin_memcpy(p + j, &v, sizeof(V));
 }
 
 /// Row steps of rows [j, j + lanes of V) from the row values' step dv, and the smallest step

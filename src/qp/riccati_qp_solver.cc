@@ -37,6 +37,8 @@ struct RiccatiQpSolver::Workspace {
   struct Stage {
     int nx = 0, nu = 0, nxn = 0, ng = 0;
     int row_begin = 0, n_xrows = 0, n_urows = 0;
+    // Every state (input) component has a row, in order: the row loops copy whole vectors.
+    bool all_xrows = false, all_urows = false;
     std::vector<int> xrow_index, urow_index;  // which state / input component each row bounds
     // Iterate and step.
     VectorXd x, u, pi, dx, du, dpi;
@@ -789,6 +791,8 @@ void Setup(const OcpQp& qp, bool avx2, Workspace* w) {
     }
     s.n_xrows = static_cast<int>(s.xrow_index.size());
     s.n_urows = static_cast<int>(s.urow_index.size());
+    s.all_xrows = s.n_xrows == s.nx;  // (the index lists are increasing)
+    s.all_urows = s.n_urows == s.nu;
     rows += s.n_xrows + s.n_urows + s.ng;
     s.x = VectorXd::Zero(s.nx);
     s.u = VectorXd::Zero(s.nu);
@@ -906,8 +910,19 @@ void LoadData(const OcpQp& qp, Workspace* w) {
 void RowValues(const OcpQpStage& /*st*/, const Stage& s, const VectorXd& x, const VectorXd& u,
                VectorXd* out) {
   int j = s.row_begin;
-  for (int i : s.xrow_index) (*out)[j++] = x[i];
-  for (int i : s.urow_index) (*out)[j++] = u[i];
+  double* o = out->data();
+  if (s.all_xrows) {
+    for (int i = 0; i < s.nx; ++i) o[j + i] = x[i];
+    j += s.nx;
+  } else {
+    for (int i : s.xrow_index) o[j++] = x[i];
+  }
+  if (s.all_urows) {
+    for (int i = 0; i < s.nu; ++i) o[j + i] = u[i];
+    j += s.nu;
+  } else {
+    for (int i : s.urow_index) o[j++] = u[i];
+  }
   for (int i = 0; i < s.ng; ++i) {
     double v = 0.0;
     for (int e = s.g_begin[static_cast<size_t>(i)]; e < s.g_begin[static_cast<size_t>(i) + 1];
@@ -923,8 +938,21 @@ void RowValues(const OcpQpStage& /*st*/, const Stage& s, const VectorXd& x, cons
 void AddRowTranspose(const OcpQpStage& /*st*/, const Stage& s, const VectorXd& y, bool with_x,
                      VectorXd* gx, VectorXd* gu) {
   int j = s.row_begin;
-  for (int i : s.xrow_index) (*gx)[i] += y[j++];
-  for (int i : s.urow_index) (*gu)[i] += y[j++];
+  double *ox = gx->data(), *ou = gu->data();
+  const double* yj = y.data() + j;
+  if (s.all_xrows) {
+    for (int i = 0; i < s.nx; ++i) ox[i] += yj[i];
+    j += s.nx;
+  } else {
+    for (int i : s.xrow_index) ox[i] += y[j++];
+  }
+  yj = y.data() + j;
+  if (s.all_urows) {
+    for (int i = 0; i < s.nu; ++i) ou[i] += yj[i];
+    j += s.nu;
+  } else {
+    for (int i : s.urow_index) ou[i] += y[j++];
+  }
   for (int i = 0; i < s.ng; ++i, ++j) {
     const double yj = y[j];
     for (int e = s.g_begin[static_cast<size_t>(i)]; e < s.g_begin[static_cast<size_t>(i) + 1];

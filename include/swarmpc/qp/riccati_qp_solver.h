@@ -18,7 +18,9 @@ struct RiccatiQpSolverSettings {
   /// near the central path instead of on the boundary.
   double warm_push = 1e-2;
   /// Warm start: complementarity the multipliers are centred at (z = max(z_prev, μ0/t)).
-  double warm_mu = 1e-2;
+  /// 3e-2 takes 4 % fewer iterations than 1e-2 over the nine warm benchmark sequences (7 %
+  /// on N = 20 with 4 soft rows; the unconstrained ones take 0.1–0.5 more).
+  double warm_mu = 3e-2;
   /// Cold start: initial slacks and multipliers.
   double cold_init = 1.0;
   /// Diagonal regularisation added to the input block of every Riccati stage (keeps R̃ PD

@@ -96,6 +96,7 @@ TEST(BenchCliTest, BadOptionsExitTwo) {
            Case{"bench qp --solvers ipopt,ipopt --generator nope", "--generator"},
            Case{"bench qp --solvers ipopt,ipopt --horizons 0", "--horizons"},
            Case{"bench qp --solvers ipopt,ipopt --steps 0", "--steps"},
+           Case{"bench qp --solvers ipopt,ipopt --passes 0", "--passes"},
            Case{"bench qp --solvers ipopt,ipopt --cases nothing-matches", "N10-g0-cold"},
            Case{"bench qp --solvers ipopt,ipopt --plant wobbly", "--plant"},
            Case{"bench qp --solvers ipopt,ipopt --json /nonexistent-dir/x.json", "--json"},

@@ -20,6 +20,7 @@ struct BenchQpArgs {
   std::vector<int> horizons = {10, 20, 40};
   std::vector<std::string> cases;
   int steps = 100;
+  int passes = 3;
   std::vector<std::string> solvers = {"riccati", "ipopt"};
   std::string generator;
   std::string plant = "nonlinear";
@@ -112,6 +113,7 @@ int RunBenchQp(BenchQpArgs args) {
     }
   }
   if (args.steps < 1) throw UsageError("--steps must be at least 1");
+  if (args.passes < 1 || args.passes > 100) throw UsageError("--passes: not in 1..100");
   if (args.solvers.size() != 2) {
     throw UsageError("--solvers takes two backends, the candidate and the reference (e.g. " +
                      std::string("riccati,ipopt), got ") + std::to_string(args.solvers.size()));
@@ -167,6 +169,7 @@ int RunBenchQp(BenchQpArgs args) {
       if (!args.quiet) std::fprintf(stderr, "bench qp: %s: timing\n", name.c_str());
       QpBenchmarkRunOptions run_options;
       run_options.warm_start = warm;
+      run_options.candidate_passes = args.passes;
       results.push_back(RunQpBenchmark(seq, args.solvers[0], args.solvers[1], run_options));
     }
   }
@@ -199,6 +202,10 @@ const bool kRegistered = RegisterCommand(50, [](CLI::App& app) -> CommandRunner 
                  "N20-g4-soft-warm, g4-hard, cold")
       ->delimiter(',');
   qp->add_option("--steps", args->steps, "Closed-loop MPC steps (instances) per case")
+      ->capture_default_str();
+  qp->add_option("--passes", args->passes,
+                 "Passes of the candidate over each sequence (timings over all; the reference "
+                 "makes one)")
       ->capture_default_str();
   qp->add_option("--solvers", args->solvers,
                  "Candidate and reference backend, comma-separated (JSON keys swarmpc, ipopt)")

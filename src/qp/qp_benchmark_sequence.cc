@@ -63,7 +63,10 @@ struct BackendRun {
   QpBackendStats stats;
 };
 
-void SolveTimed(const OcpQp& qp, const QpSolverOptions& base, bool warm, BackendRun* run) {
+/// Solves `qp` with `run`'s backend, timed; appends the time to the stats, and the iterations,
+/// status, objective and first input when `record` (the first pass over a sequence).
+void SolveTimed(const OcpQp& qp, const QpSolverOptions& base, bool warm, bool record,
+                BackendRun* run) {
   QpSolverOptions options = base;
   options.warm_start = warm && run->have_solution;
   if (options.warm_start) {
@@ -81,6 +84,7 @@ void SolveTimed(const OcpQp& qp, const QpSolverOptions& base, bool warm, Backend
   run->have_solution = ok;
   QpBackendStats& st = run->stats;
   st.solve_ms.push_back(std::chrono::duration<double, std::milli>(stop - start).count());
+  if (!record) return;
   st.iterations.push_back(summary.iterations);
   st.status.push_back(ok ? QpStatus::kSolved
                          : (summary.ok() ? QpStatus::kNumericalError : summary.status));
@@ -88,25 +92,27 @@ void SolveTimed(const OcpQp& qp, const QpSolverOptions& base, bool warm, Backend
   st.first_input.push_back(ok && !s.u.empty() ? s.u[0] : Eigen::VectorXd());
 }
 
+/// Timing statistics over every timed solve (all passes), iteration and failure counts over
+/// the instances (first pass; the passes repeat the same computation).
 void Summarise(const std::vector<OcpQp>& instances, QpBackendStats* st) {
-  const size_t n = st->solve_ms.size();
-  if (n == 0) return;
+  const size_t n = st->iterations.size(), timed = st->solve_ms.size();
+  if (n == 0 || timed == 0) return;
   st->median_ms = NearestRank(st->solve_ms, 0.50);
   st->p95_ms = NearestRank(st->solve_ms, 0.95);
   st->max_ms = *std::max_element(st->solve_ms.begin(), st->solve_ms.end());
   double total_ms = 0.0, total_iterations = 0.0;
+  for (double ms : st->solve_ms) total_ms += ms;
   for (size_t i = 0; i < n; ++i) {
-    total_ms += st->solve_ms[i];
     total_iterations += st->iterations[i];
     st->max_iterations = std::max(st->max_iterations, st->iterations[i]);
     if (st->status[i] != QpStatus::kSolved) ++st->failures;
   }
-  st->mean_ms = total_ms / static_cast<double>(n);
+  st->mean_ms = total_ms / static_cast<double>(timed);
   st->mean_iterations = total_iterations / static_cast<double>(n);
   // Every instance of a sequence has the same sizes, so one flop count serves all.
   st->flops_per_iteration = FlopsPerIteration(st->solver, instances.front());
-  if (st->flops_per_iteration > 0.0 && total_ms > 0.0) {
-    st->gflops = st->flops_per_iteration * total_iterations / (total_ms * 1e-3) / 1e9;
+  if (st->flops_per_iteration > 0.0 && st->mean_ms > 0.0) {
+    st->gflops = st->flops_per_iteration * st->mean_iterations / (st->mean_ms * 1e-3) / 1e9;
   }
 }
 
@@ -495,6 +501,9 @@ QpBenchmarkResult RunQpBenchmark(const QpBenchmarkSequence& sequence, const std:
   if (!options.solver_options.IsValid(&error)) {
     throw std::invalid_argument("QP benchmark: " + error);
   }
+  if (options.candidate_passes < 1) {
+    throw std::invalid_argument("QP benchmark: candidate_passes must be at least 1");
+  }
   if (sequence.instances.empty()) throw std::invalid_argument("QP benchmark: empty sequence");
   BackendRun runs[2];
   const std::string names[2] = {candidate, reference};
@@ -506,16 +515,26 @@ QpBenchmarkResult RunQpBenchmark(const QpBenchmarkSequence& sequence, const std:
     }
     runs[b].stats.solver = names[b];
     const size_t n = sequence.instances.size();
-    runs[b].stats.solve_ms.reserve(n);
+    runs[b].stats.solve_ms.reserve(n * static_cast<size_t>(b == 0 ? options.candidate_passes : 1));
     runs[b].stats.iterations.reserve(n);
     runs[b].stats.status.reserve(n);
     runs[b].stats.objective.reserve(n);
     runs[b].stats.first_input.reserve(n);
   }
-  // Alternate the backends per instance: a slow phase of the shared machine hits both.
-  for (const OcpQp& qp : sequence.instances) {
-    for (BackendRun& run : runs) SolveTimed(qp, options.solver_options, options.warm_start, &run);
-  }
+  // Each backend solves the whole sequence in a pass of its own (the warm chain of an MPC),
+  // the candidate `candidate_passes` times around the reference's one pass. Alternating per
+  // instance instead put 10–300 ms of IPOPT between every two candidate solves, and that
+  // alone made the candidate's solves about 1.5× slower (measured on N20-g4-soft: 0.16 ms
+  // median alone, 0.25 ms alternated) — a property of the alternation, not of either solver.
+  auto pass = [&](BackendRun* run, bool record) {
+    run->have_solution = false;
+    for (const OcpQp& qp : sequence.instances) {
+      SolveTimed(qp, options.solver_options, options.warm_start, record, run);
+    }
+  };
+  pass(&runs[0], true);
+  pass(&runs[1], true);
+  for (int p = 1; p < options.candidate_passes; ++p) pass(&runs[0], false);
 
   QpBenchmarkResult r;
   r.bench_case = sequence.bench_case;

@@ -323,9 +323,14 @@ TEST(QpBenchmarkRunTest, SameBackendTwiceAgreesAndJsonHasTheFields) {
     const QpBenchmarkResult r = RunQpBenchmark(seq, "ipopt", "ipopt", o);
     EXPECT_EQ(r.name, warm ? "N10-g4-soft-warm" : "N10-g4-soft-cold");
     EXPECT_EQ(r.steps, 6);
+    // The candidate makes `candidate_passes` (3) timed passes, the reference one; the
+    // per-instance lists are the first pass's.
+    EXPECT_EQ(r.candidate.solve_ms.size(), 18u);
+    EXPECT_EQ(r.reference.solve_ms.size(), 6u);
     for (const QpBackendStats* s : {&r.candidate, &r.reference}) {
       EXPECT_EQ(s->solver, "ipopt");
-      ASSERT_EQ(s->solve_ms.size(), 6u);
+      ASSERT_EQ(s->iterations.size(), 6u);
+      ASSERT_EQ(s->status.size(), 6u);
       EXPECT_EQ(s->failures, 0);
       EXPECT_GT(s->median_ms, 0.0);
       EXPECT_GE(s->p95_ms, s->median_ms);
@@ -343,6 +348,9 @@ TEST(QpBenchmarkRunTest, SameBackendTwiceAgreesAndJsonHasTheFields) {
   // Warm starts help IPOPT (its warm start takes the shifted primal-dual point).
   EXPECT_LT(results[1].candidate.mean_iterations, results[0].candidate.mean_iterations);
   EXPECT_THROW(RunQpBenchmark(seq, "no-such-backend", "ipopt", {}), std::invalid_argument);
+  QpBenchmarkRunOptions no_pass;
+  no_pass.candidate_passes = 0;
+  EXPECT_THROW(RunQpBenchmark(seq, "ipopt", "ipopt", no_pass), std::invalid_argument);
 
   const nlohmann::json j = nlohmann::json::parse(QpBenchmarkJson(results));
   ASSERT_TRUE(j.contains("cases"));

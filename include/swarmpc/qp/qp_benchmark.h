@@ -120,12 +120,18 @@ struct QpBenchmarkRunOptions {
   /// Cold: `QpSolverOptions::warm_start` = false and a fresh solution object every solve.
   bool warm_start = true;
   QpSolverOptions solver_options;  ///< for both backends; `warm_start` is overridden
+  /// Passes of the candidate over the whole sequence (≥ 1): the first before the reference's
+  /// one pass, the others after it; its timing statistics are over all of them.
+  int candidate_passes = 3;
 };
 
 /// One backend's measurements on a sequence.
 struct QpBackendStats {
   std::string solver;
-  std::vector<double> solve_ms;  ///< steady-clock wall time around `Solve`, per instance [ms]
+  /// Steady-clock wall time around `Solve` [ms]: per instance, pass after pass (the
+  /// candidate's passes, see `QpBenchmarkRunOptions::candidate_passes`). The other lists are
+  /// per instance (first pass).
+  std::vector<double> solve_ms;
   std::vector<int> iterations;
   std::vector<QpStatus> status;
   std::vector<double> objective;
@@ -161,9 +167,10 @@ struct QpBenchmarkResult {
 /// True when `MakeQpSolver(name)` returns a backend.
 bool QpSolverAvailable(const std::string& name);
 
-/// Times `candidate` and `reference` (backend names) on every instance of `sequence`,
-/// alternating per instance (candidate, then reference) so that machine noise hits both alike.
-/// One solver object per backend for the whole sequence. Throws std::invalid_argument for an
+/// Times `candidate` and `reference` (backend names) on every instance of `sequence`: each
+/// backend solves the sequence in passes of its own (a warm chain, as in an MPC), the
+/// candidate `options.candidate_passes` times around the reference's one pass, all in the same
+/// run. One solver object per backend for the whole run. Throws std::invalid_argument for an
 /// unavailable backend or invalid options; failed solves are counted, not thrown.
 QpBenchmarkResult RunQpBenchmark(const QpBenchmarkSequence& sequence, const std::string& candidate,
                                  const std::string& reference,

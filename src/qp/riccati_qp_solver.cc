@@ -1363,8 +1363,7 @@ double SolveNewton(const OcpQp& qp, double target, bool second_order, Workspace*
 
 /// Mean complementarity after a step of length α along the current direction. O(rows).
 /// Sides without a bound have z = 0 and zero steps, hard rows s = z_s = 0: they add nothing.
-double MuAfterStep(const Workspace& w, double alpha) {
-  if (w.num_pairs == 0) return 0.0;
+SWARMPC_KERNEL double MuAfterStepImpl(const Workspace& w, double alpha) {
   double sum = 0.0;
   const int rows = w.num_rows;
   const double *tu = w.tu.data(), *zu = w.zu.data(), *tl = w.tl.data(), *zl = w.zl.data();
@@ -1377,6 +1376,35 @@ double MuAfterStep(const Workspace& w, double alpha) {
   }
   return sum / w.num_pairs;
 }
+__attribute__((target("avx2,fma"))) double MuAfterStepAvx2(const Workspace& w, double alpha) {
+  return MuAfterStepImpl(w, alpha);
+}
+double MuAfterStepBase(const Workspace& w, double alpha) { return MuAfterStepImpl(w, alpha); }
+double MuAfterStep(const Workspace& w, double alpha) {
+  if (w.num_pairs == 0) return 0.0;
+  return w.avx2 ? MuAfterStepAvx2(w, alpha) : MuAfterStepBase(w, alpha);
+}
+
+/// The step of length α on the row iterates. Missing sides and hard slacks have zero steps:
+/// they stay at t = 1, z = 0 and s = 0. O(rows).
+SWARMPC_KERNEL void StepRowsImpl(Workspace& w, double alpha) {
+  const int rows = w.num_rows;
+  double* __restrict__ val[6] = {w.tu.data(), w.zu.data(), w.tl.data(),
+                                 w.zl.data(), w.s.data(),  w.zs.data()};
+  const double* __restrict__ step[6] = {w.dtu.data(), w.dzu.data(), w.dtl.data(),
+                                        w.dzl.data(), w.ds.data(),  w.dzs.data()};
+  for (int a = 0; a < 6; ++a) {
+    double* __restrict__ v = val[a];
+    const double* __restrict__ d = step[a];
+    // ivdep: distinct arrays (see RowDiagonalsImpl).
+#pragma GCC ivdep
+    for (int j = 0; j < rows; ++j) v[j] += alpha * d[j];
+  }
+}
+__attribute__((target("avx2,fma"))) void StepRowsAvx2(Workspace& w, double alpha) {
+  StepRowsImpl(w, alpha);
+}
+void StepRowsBase(Workspace& w, double alpha) { StepRowsImpl(w, alpha); }
 
 /// Farkas test for primal infeasibility on the current multipliers: with y = the hard rows'
 /// multipliers and the dynamics multipliers π, scaled to ‖·‖∞ = 1, the combination of the
@@ -1808,13 +1836,11 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
         s.pi += alpha * s.dpi;
       }
     }
-    // Missing sides and hard slacks have zero steps: they stay at t = 1, z = 0 and s = 0.
-    w.tu += alpha * w.dtu;
-    w.zu += alpha * w.dzu;
-    w.tl += alpha * w.dtl;
-    w.zl += alpha * w.dzl;
-    w.s += alpha * w.ds;
-    w.zs += alpha * w.dzs;
+    if (w.avx2) {
+      StepRowsAvx2(w, alpha);
+    } else {
+      StepRowsBase(w, alpha);
+    }
   }
 
   // Result.

@@ -260,22 +260,19 @@ nlohmann::json BackendJson(const QpBackendStats& s) {
       failed.push_back({{"step", i}, {"status", ToString(s.status[i])}});
     }
   }
-  double total_ms = 0.0, total_iterations = 0.0;
-  for (size_t i = 0; i < s.solve_ms.size(); ++i) {
-    total_ms += s.solve_ms[i];
-    total_iterations += s.iterations[i];
-  }
-  nlohmann::json j = {
-      {"solver", s.solver},
-      {"median_ms", s.median_ms},
-      {"p95_ms", s.p95_ms},
-      {"mean_ms", s.mean_ms},
-      {"max_ms", s.max_ms},
-      {"iterations", s.mean_iterations},
-      {"max_iterations", s.max_iterations},
-      {"ms_per_iteration", total_iterations > 0 ? total_ms / total_iterations : 0.0},
-      {"failures", s.failures},
-      {"failed_steps", failed}};
+  // Mean time over all timed passes per mean iteration count (the passes repeat the same
+  // iterations).
+  const double ms_per_iteration = s.mean_iterations > 0 ? s.mean_ms / s.mean_iterations : 0.0;
+  nlohmann::json j = {{"solver", s.solver},
+                      {"median_ms", s.median_ms},
+                      {"p95_ms", s.p95_ms},
+                      {"mean_ms", s.mean_ms},
+                      {"max_ms", s.max_ms},
+                      {"iterations", s.mean_iterations},
+                      {"max_iterations", s.max_iterations},
+                      {"ms_per_iteration", ms_per_iteration},
+                      {"failures", s.failures},
+                      {"failed_steps", failed}};
   if (s.flops_per_iteration > 0.0) {
     j["flops_per_iteration"] = s.flops_per_iteration;
     j["gflops"] = s.gflops;

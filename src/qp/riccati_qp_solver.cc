@@ -48,6 +48,10 @@ struct RiccatiQpSolver::Workspace {
     MatrixXd Qb, Sb, Rb, AB, ABt, PAB, M, Lr, K, P;
     VectorXd Linv;  // 1 / diag(L) (fixed-size kernels: multiplications instead of divisions)
     MatrixXd Kt;    // Kᵀ (nx × nu), the blocked 12/4/12 kernels only
+    // The blocked kernels read Q, R, S of the problem and the rows' barrier diagonals d
+    // themselves (no Q̄, R̄, S̄ copies per iteration); set by Factorize.
+    bool blocked = false;
+    const double *q_src = nullptr, *r_src = nullptr, *s_src = nullptr, *d_rows = nullptr;
     VectorXd p, kk, pc, re, tmp_x, tmp_u;
     // General rows as sparse lists (rebuilt from C, D every solve; capacity set at setup):
     // row i's entries are g_col/g_val[g_begin[i] .. g_begin[i+1]), column c < nx is x_c,
@@ -397,6 +401,38 @@ struct FixedStageKernels {
     return true;
   }
 
+  /// The rows' barrier terms of this stage (what Factorize adds to Q̄, R̄, S̄ for the other
+  /// kernels) added to M instead: d on the diagonal for the state and input bound rows, d a aᵀ
+  /// over each general row's non-zeros, into the entries of M that FactorBlocked computes and
+  /// reads (the x columns' block-lower triangle, the u columns; stage 0: M_uu only). The S
+  /// part goes in once, as M(x, u) (Factorize adds it to S̄(u, x) once). O(rows + Σ nnz²).
+  static SWARMPC_KERNEL void AddRowTerms(const Stage& s, bool first, double* __restrict__ m) {
+    const double* __restrict__ d = s.d_rows;
+    int j = 0;
+    if (!first) {
+      for (int i : s.xrow_index) m[i * NW + i] += d[j++];
+    }
+    for (int i : s.urow_index) m[(NX + i) * NW + NX + i] += d[j++];
+    for (int r = 0; r < s.ng; ++r, ++j) {
+      const double dj = d[j];
+      const int b = s.g_begin[static_cast<size_t>(r)], e = s.g_begin[static_cast<size_t>(r) + 1];
+      for (int p1 = b; p1 < e; ++p1) {
+        const int c1 = s.g_col[static_cast<size_t>(p1)];
+        const double v1 = dj * s.g_val[static_cast<size_t>(p1)];
+        for (int p2 = b; p2 < e; ++p2) {
+          const int c2 = s.g_col[static_cast<size_t>(p2)];
+          const double v = v1 * s.g_val[static_cast<size_t>(p2)];
+          if (c1 >= NX) {
+            // u row c1: R (c2 a u) or S (c2 an x, stored as M(c2, c1)); stage 0: R only.
+            if (c2 >= NX || !first) m[c1 * NW + c2] += v;
+          } else if (c2 < NX && !first && c1 >= 4 * (c2 / 4)) {
+            m[c2 * NW + c1] += v;  // M(c1, c2): computed where row c1 ≥ 4·⌊c2/4⌋
+          }
+        }
+      }
+    }
+  }
+
   /// `Factor` for 12/4/12. The products are register-blocked (`BlockProduct`): PAB = P'[A B]
   /// in 4-column blocks; of M = [A B]ᵀPAB the x columns' block-lower triangle (rows
   /// 4·⌊c/4⌋ .. 11) and the u columns whole (M_xu, contiguous, and M_uu): the same number of
@@ -421,9 +457,10 @@ struct FixedStageKernels {
       BlockProduct<2, 4, 12>(abt, NW, pab, 12, m, NW, 0, 12);
       BlockProduct<2, 4, 12>(abt, NW, pab, 12, m, NW, 2, 12);
     }
+    AddRowTerms(s, first, m);
     double* __restrict__ l = s.Lr.data();
     double* __restrict__ linv = s.Linv.data();
-    const double* __restrict__ rb = s.Rb.data();
+    const double* __restrict__ rb = s.r_src;
     for (int c = 0; c < NU; ++c) {
       for (int r = c; r < NU; ++r) l[c * NU + r] = rb[c * NU + r] + m[(NX + c) * NW + NX + r];
     }
@@ -434,7 +471,7 @@ struct FixedStageKernels {
     // forward substitution done for all 12 columns of S̃ at once (the same operations as a
     // column at a time, in the same order: identical rounding).
     alignas(32) double gt[NX * NU];
-    const double* __restrict__ sb = s.Sb.data();
+    const double* __restrict__ sb = s.s_src;
     for (int i = 0; i < NU; ++i) {
       for (int r = 0; r < NX; ++r) gt[i * NX + r] = sb[r * NU + i] + m[(NX + i) * NW + r];
     }
@@ -453,7 +490,7 @@ struct FixedStageKernels {
     }
     // P(:, c) = Q̄(:, c) + M(:, c) − Σ_i Gᵀ(:, i) G(i, c) for the rows of blocks ≥ ⌊c/4⌋.
     double* __restrict__ pk = s.P.data();
-    const double* __restrict__ qb = s.Qb.data();
+    const double* __restrict__ qb = s.q_src;
     Double4 check = {0.0, 0.0, 0.0, 0.0};  // non-finite if any entry is
     for (int c = 0; c < NX; ++c) {
       for (int q = c / 4; q < NX / 4; ++q) {
@@ -719,6 +756,7 @@ template <int NX, int NU, int NXN>
 bool Pick(Stage& s, bool avx2, FactorFn* f, BackwardFn* b, ForwardFn* fw) {
   if (s.nx != NX || s.nu != NU || s.nxn != NXN) return false;
   using K = FixedStageKernelsFor<NX, NU, NXN>;
+  s.blocked = avx2 && FixedStageKernels<NX, NU, NXN, true>::kBlocked;
   *f = avx2 ? &K::FactorAvx2 : &K::Factor;
   *b = avx2 ? &K::BackwardAvx2 : &K::Backward;
   *fw = avx2 ? &K::ForwardAvx2 : &K::Forward;
@@ -1282,6 +1320,15 @@ bool Factorize(const OcpQp& qp, double reg, double rel_reg, Workspace* w) {
   for (int k = n; k >= 0; --k) {
     const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
     Stage& s = w->stages[static_cast<size_t>(k)];
+    if (s.blocked && k < n) {
+      // The blocked kernel adds the row terms to M itself (FixedStageKernels::AddRowTerms).
+      s.q_src = st.Q.data();
+      s.r_src = st.R.data();
+      s.s_src = st.S.data();
+      s.d_rows = w->d.data() + s.row_begin;
+      if (!s.factor(s, w->stages[static_cast<size_t>(k) + 1], k == 0, reg, rel_reg)) return false;
+      continue;
+    }
     // Barrier-augmented Hessian blocks of this stage.
     int j = s.row_begin;
     if (k >= 1) {

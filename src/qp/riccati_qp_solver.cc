@@ -381,8 +381,8 @@ struct FixedStageKernels {
   /// ones.
   static constexpr bool kBlocked = kWide && NX == 12 && NU == 4 && NXN == 12;
 
-  /// Cholesky R̃ = L Lᵀ of the 4×4 (lower triangle of) `r` into l, 1/diag(L) into linv.
-  /// False when R̃ is not positive definite.
+  /// Cholesky R̃ = L Lᵀ in place: `l` holds R̃'s lower triangle (column-major NU×NU) and gets
+  /// L's, `linv` gets 1/diag(L). False when R̃ is not positive definite.
   static SWARMPC_KERNEL bool Cholesky(double* __restrict__ l, double* __restrict__ linv) {
     for (int j = 0; j < NU; ++j) {
       double d = l[j * NU + j];
@@ -563,20 +563,7 @@ struct FixedStageKernels {
       for (int r = 0; r < NU; ++r) l[c * NU + r] = rb[c * NU + r] + m[(NX + c) * NW + NX + r];
     }
     for (int i = 0; i < NU; ++i) l[i * NU + i] += reg + rel_reg * std::abs(l[i * NU + i]);
-    for (int j = 0; j < NU; ++j) {
-      double d = l[j * NU + j];
-      for (int k = 0; k < j; ++k) d -= l[k * NU + j] * l[k * NU + j];
-      if (!(d > 0.0) || !std::isfinite(d)) return false;
-      d = std::sqrt(d);
-      l[j * NU + j] = d;
-      const double dinv = 1.0 / d;
-      linv[j] = dinv;
-      for (int i = j + 1; i < NU; ++i) {
-        double v = l[j * NU + i];
-        for (int k = 0; k < j; ++k) v -= l[k * NU + i] * l[k * NU + j];
-        l[j * NU + i] = v * dinv;
-      }
-    }
+    if (!Cholesky(l, linv)) return false;
     if (first) return true;
     // G = L⁻¹ S̃ with S̃ = S̄ + M_ux (stored in K), P = Q̄ + M_xx − GᵀG, K = −L⁻ᵀ G.
     double* g = s.K.data();

@@ -409,8 +409,9 @@ struct FixedStageKernels {
   static SWARMPC_KERNEL void AddRowTerms(const Stage& s, bool first, double* __restrict__ m) {
     const double* __restrict__ d = s.d_rows;
     int j = 0;
-    if (!first) {
-      for (int i : s.xrow_index) m[i * NW + i] += d[j++];
+    for (int i : s.xrow_index) {  // (stage 0 has none: x_0 is fixed)
+      if (!first) m[i * NW + i] += d[j];
+      ++j;
     }
     for (int i : s.urow_index) m[(NX + i) * NW + NX + i] += d[j++];
     for (int r = 0; r < s.ng; ++r, ++j) {
@@ -436,11 +437,13 @@ struct FixedStageKernels {
   /// `Factor` for 12/4/12. The products are register-blocked (`BlockProduct`): PAB = P'[A B]
   /// in 4-column blocks; of M = [A B]ᵀPAB the x columns' block-lower triangle (rows
   /// 4·⌊c/4⌋ .. 11) and the u columns whole (M_xu, contiguous, and M_uu): the same number of
-  /// multiply-adds as the lower triangle, and S̃ᵀ = S̄ᵀ + M_xu comes out as columns. With
-  /// R̃⁻¹ = L⁻ᵀL⁻¹ formed once (4×4), Kᵀ = −S̃ᵀR̃⁻¹ and P = Q̄ + M_xx + S̃ᵀK are column
-  /// operations of independent vectors (the triangular solves per column were chains of
-  /// dependent divisions-by-multiplication the CPU could not overlap). P's upper triangle is
-  /// mirrored from the lower, so P is exactly symmetric.
+  /// multiply-adds as the lower triangle, and S̃ᵀ = S̄ᵀ + M_xu comes out as columns. The row
+  /// terms go into M (`AddRowTerms`), Q, R, S are read from the problem. Gᵀ = S̃ᵀL⁻ᵀ,
+  /// Kᵀ = −Gᵀ... (−K = L⁻ᵀG) and P = Q̄ + M_xx − GᵀG are the usual substitutions done for all 12
+  /// columns at once: independent vector operations instead of 12 chains of dependent scalar
+  /// ones, with the same rounding. (An explicit R̃⁻¹ instead was less accurate: 3 of 24 random
+  /// test problems stalled.) P's upper triangle is mirrored from the lower, so P is exactly
+  /// symmetric.
   static SWARMPC_KERNEL bool FactorBlocked(Stage& s, const double* __restrict__ pn,
                                            const double* __restrict__ ab,
                                            const double* __restrict__ abt, double* __restrict__ pab,
@@ -510,8 +513,8 @@ struct FixedStageKernels {
     for (int c = 1; c < NX; ++c) {
       for (int r = 0; r < c; ++r) pk[c * NX + r] = pk[r * NX + c];
     }
-    // Kᵀ = −Gᵀ... by the backward substitution with Lᵀ on the columns of Gᵀ: −K = L⁻ᵀG,
-    // again all 12 columns at once; stored as Kᵀ (for Backward's Kᵀre) and K (Forward's K dx).
+    // −K = L⁻ᵀG by backward substitution, on the columns of Gᵀ (all 12 columns of G at once);
+    // stored as Kᵀ (for Backward's Kᵀ re) and K (for Forward's K dx).
     double* __restrict__ kt = s.Kt.data();
     for (int i = NU - 1; i >= 0; --i) {
       for (int q = 0; q < NX / 4; ++q) {
@@ -544,8 +547,8 @@ struct FixedStageKernels {
     const double* __restrict__ abt = s.ABt.data();  // NW × NXN, column-major
     double* __restrict__ pab = s.PAB.data();
     double* __restrict__ m = s.M.data();
-    // PAB(:, c) = Σ_k P'(:, k) (A B)(k, c). Stage 0 needs only the input columns.
     if constexpr (kBlocked) return FactorBlocked(s, pn, ab, abt, pab, m, first, reg, rel_reg);
+    // PAB(:, c) = Σ_k P'(:, k) (A B)(k, c). Stage 0 needs only the input columns.
     for (int c = first ? NX : 0; c < NW; ++c) {
       WeightedColumnSum<NXN, NXN, false>(pn, NXN, ab + c * NXN, pab + c * NXN);
     }
@@ -658,7 +661,7 @@ struct FixedStageKernels {
     double* re = s.re.data();
     for (int i = 0; i < NU; ++i) re[i] = s.gu[i] + abt_pc[NX + i];
     if constexpr (kBlocked) {
-      // kk = −R̃⁻¹ re, p = g̃_x + Aᵀpc + Kᵀ re: column sums of independent vectors.
+      // kk = −R̃⁻¹ re by the two triangular solves; p = g̃_x + Aᵀpc + Kᵀ re with Kᵀ as columns.
       SolveR(s.Lr.data(), s.Linv.data(), re, s.kk.data());
       if (!first) {
         double* p = s.p.data();

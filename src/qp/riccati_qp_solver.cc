@@ -660,21 +660,15 @@ struct FixedStageKernels {
     Gemv<NW, NXN>(s.ABt.data(), pc, abt_pc);
     double* re = s.re.data();
     for (int i = 0; i < NU; ++i) re[i] = s.gu[i] + abt_pc[NX + i];
-    if constexpr (kBlocked) {
-      // kk = −R̃⁻¹ re by the two triangular solves; p = g̃_x + Aᵀpc + Kᵀ re with Kᵀ as columns.
-      SolveR(s.Lr.data(), s.Linv.data(), re, s.kk.data());
-      if (!first) {
-        double* p = s.p.data();
-        for (int i = 0; i < NX; ++i) p[i] = s.gx[i] + abt_pc[i];
-        WeightedColumnSum<NX, NU, true>(s.Kt.data(), NX, re, p);
-      }
-      return;
-    }
     SolveR(s.Lr.data(), s.Linv.data(), re, s.kk.data());
     if (!first) {
       double* p = s.p.data();
       for (int i = 0; i < NX; ++i) p[i] = s.gx[i] + abt_pc[i];
-      MatTVecAdd<NU, NX>(s.K.data(), re, p);
+      if constexpr (kBlocked) {
+        WeightedColumnSum<NX, NU, true>(s.Kt.data(), NX, re, p);  // Kᵀ re from Kᵀ's columns
+      } else {
+        MatTVecAdd<NU, NX>(s.K.data(), re, p);
+      }
     }
   }
 

@@ -9,6 +9,8 @@ PACKAGES=(
   coinor-libipopt-dev      # IPOPT 3.11 (MUMPS), reference NLP/QP solver
   libyaml-cpp-dev          # scenario files
   libcli11-dev             # command line
+  libtbb-dev               # thread pool of the decentralised controllers
+  libnanoflann-dev         # k-d tree for neighbour queries
   nlohmann-json3-dev       # metrics.json
   libgtest-dev libgmock-dev googletest  # tests
   libbenchmark-dev         # benchmarks

@@ -14,7 +14,7 @@ agents:
   - {name: d5, start: [0, -5, 3], goal: [0, 5, 3]}
   - {name: d6, start: [-3, -5, 3], goal: [-3, 5, 3]}
 controller:
-  type: centralized  # thesis ch. 3; the decentralised orca-mpc (ch. 4) runs them too once built
+  type: orca-mpc  # thesis ch. 4; `--set controller.type=centralized` flies them with ch. 3
   dt: 0.1
   horizon: 20
   # The thesis's decentralised prototype values (mission section 2).

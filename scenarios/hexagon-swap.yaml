@@ -9,7 +9,7 @@ world:
 agents:
   - {formation: circle, count: 6, radius: 4, center: [0, 0, 3], swap: antipodal, prefix: d}
 controller:
-  type: centralized  # thesis ch. 3; the decentralised orca-mpc (ch. 4) runs them too once built
+  type: orca-mpc  # thesis ch. 4; `--set controller.type=centralized` flies them with ch. 3
   dt: 0.1
   horizon: 20
   # The thesis's decentralised prototype values (mission section 2).

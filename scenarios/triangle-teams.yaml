@@ -15,7 +15,7 @@ agents:
   - {name: b2, start: [4.75, 1.299038, 3], goal: [-4.75, 1.299038, 3]}
   - {name: b3, start: [4.75, -1.299038, 3], goal: [-4.75, -1.299038, 3]}
 controller:
-  type: centralized  # thesis ch. 3; the decentralised orca-mpc (ch. 4) runs them too once built
+  type: orca-mpc  # thesis ch. 4; `--set controller.type=centralized` flies them with ch. 3
   dt: 0.1
   horizon: 20
   # The thesis's decentralised prototype values (mission section 2).

@@ -18,24 +18,6 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-/// Shifts a QP primal-dual solution by one stage (the warm start of the next MPC step): stage
-/// k takes stage k + 1's vectors when their sizes agree, the last stage keeps its own.
-void ShiftQpSolution(OcpQpSolution* s) {
-  auto shift = [](std::vector<Eigen::VectorXd>* v, size_t first) {
-    for (size_t k = first; k + 1 < v->size(); ++k) {
-      if ((*v)[k].size() == (*v)[k + 1].size()) (*v)[k] = (*v)[k + 1];
-    }
-  };
-  shift(&s->x, 1);
-  shift(&s->lam_x, 1);
-  shift(&s->slack_x, 1);
-  shift(&s->lam_g, 1);
-  shift(&s->slack_g, 1);
-  shift(&s->u, 0);
-  shift(&s->lam_u, 0);
-  shift(&s->pi, 0);
-}
-
 }  // namespace
 
 Polytope DownwashPrism::At(const Vec3& center) const {
@@ -356,8 +338,7 @@ CentralizedMpcResult CentralizedMpc::Step(const std::vector<State>& measured,
       for (size_t i = 0; i < na; ++i) {
         const Clock::time_point t0 = Clock::now();
         if (have_qp_warm_[i]) {
-          ShiftQpSolution(&qp_warm_[i]);
-          if (!qp_warm_[i].x.empty()) qp_warm_[i].x[0] = measured[i];
+          ShiftOcpQpSolution(measured[i], &qp_warm_[i]);
         }
         double remaining = 0.0;
         if (options_.time_budget_s > 0) {

@@ -4,6 +4,8 @@
 #include <stdexcept>
 
 #include "swarmpc/control/centralized_mpc.h"
+#include "swarmpc/control/orca_mpc.h"
+#include "swarmpc/control/orca_velocity.h"
 #include "swarmpc/control/tracking_mpc.h"
 
 namespace swarmpc {
@@ -47,12 +49,14 @@ class TrackingSwarmController final : public SwarmController {
 }  // namespace
 
 std::vector<std::string> AvailableControllerTypes() {
-  return {"tracking", "centralized", "centralized-joint"};
+  return {"orca-mpc", "orca", "tracking", "centralized", "centralized-joint"};
 }
 
 std::unique_ptr<SwarmController> MakeController(const Scenario& scenario) {
   const std::string& type = scenario.controller.type;
   if (type == "tracking") return std::make_unique<TrackingSwarmController>(scenario);
+  if (type == "orca-mpc") return MakeOrcaMpcController(scenario);
+  if (type == "orca") return MakeOrcaVelocityController(scenario);
   if (type == "centralized" || type == "centralized-joint") {
     return MakeCentralizedController(scenario);
   }

@@ -355,24 +355,6 @@ bool QpBenchmarkSequenceOptions::IsValid(std::string* error) const {
 
 // --- generator ------------------------------------------------------------------------------
 
-void ShiftOcpQpSolution(const Eigen::VectorXd& x0, OcpQpSolution* solution) {
-  auto shift = [](std::vector<Eigen::VectorXd>* list) {
-    std::vector<Eigen::VectorXd>& v = *list;
-    for (size_t k = 0; k + 1 < v.size(); ++k) {
-      if (v[k].size() == v[k + 1].size()) v[k] = v[k + 1];
-    }
-  };
-  shift(&solution->x);
-  shift(&solution->u);
-  shift(&solution->pi);
-  shift(&solution->lam_g);
-  shift(&solution->lam_x);
-  shift(&solution->lam_u);
-  shift(&solution->slack_g);
-  shift(&solution->slack_x);
-  if (!solution->x.empty() && solution->x[0].size() == x0.size()) solution->x[0] = x0;
-}
-
 int CountActiveGeneralRows(const OcpQp& qp, const OcpQpSolution& solution, double tol) {
   int active = 0;
   for (int k = 0; k <= qp.horizon(); ++k) {

@@ -681,6 +681,72 @@ const std::vector<ControllerKey>& ControllerKeys() {
          m.Read("l1", &s->centralized.collision_l1, Range::kNonNegative);
        },
        {"centralized", "centralized-joint"}},
+      {"threads",
+       [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
+         const long long n = ctx.Integer(node, key);
+         if (n < 0 || n > 1024) {
+           ctx.Fail(node, key,
+                    "must be an integer in 0..1024 (0: one per core), got " + std::to_string(n));
+         }
+         s->threads = static_cast<int>(n);
+       },
+       {}},
+      // --- decentralised ORCA controllers (docs/orca.md) ---
+      {"orca",
+       [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
+         MapReader m(ctx, node, key);
+         m.Allow({"tau", "tau_min", "agent_margin", "z_scale", "sensing_radius", "max_neighbors",
+                  "share_plans", "penalty", "obstacle_margin", "max_obstacles", "right_hand_bias",
+                  "planner_resolution"});
+         OrcaSpec& o = s->orca;
+         m.Read("tau", &o.tau, Range::kPositive);
+         m.Read("tau_min", &o.tau_min, Range::kPositive);
+         if (o.tau_min > o.tau) {
+           ctx.Fail(node, key,
+                    "tau_min (" + Num(o.tau_min) + ") must be <= tau (" + Num(o.tau) + ")");
+         }
+         m.Read("agent_margin", &o.agent_margin, Range::kNonNegative);
+         if (const YAML::Node* z = m.Find("z_scale")) {
+           o.z_scale = ctx.Number(*z, m.Key("z_scale"));
+           if (!(o.z_scale >= 1.0 && o.z_scale <= 10.0)) {
+             ctx.Fail(*z, m.Key("z_scale"), "must be in [1, 10], got " + Num(o.z_scale));
+           }
+         }
+         m.Read("sensing_radius", &o.sensing_radius, Range::kPositive);
+         auto integer = [&](const char* name, int lo, int hi, int* out) {
+           if (const YAML::Node* v = m.Find(name)) {
+             const long long n = ctx.Integer(*v, m.Key(name));
+             if (n < lo || n > hi) {
+               ctx.Fail(*v, m.Key(name),
+                        "must be an integer in " + std::to_string(lo) + ".." + std::to_string(hi) +
+                            ", got " + std::to_string(n));
+             }
+             *out = static_cast<int>(n);
+           }
+         };
+         integer("max_neighbors", 1, 64, &o.max_neighbors);
+         integer("max_obstacles", 0, 64, &o.max_obstacles);
+         m.Read("share_plans", &o.share_plans);
+         if (const YAML::Node* p = m.Find("penalty")) {
+           MapReader pm(ctx, *p, m.Key("penalty"));
+           pm.Allow({"l2", "l1"});
+           pm.Read("l2", &o.slack_l2, Range::kNonNegative);
+           pm.Read("l1", &o.slack_l1, Range::kNonNegative);
+           if (o.slack_l2 + o.slack_l1 <= 0) {
+             ctx.Fail(*p, m.Key("penalty"), "l2 and l1 must not both be 0 (ORCA rows are soft)");
+           }
+         }
+         m.Read("obstacle_margin", &o.obstacle_margin, Range::kNonNegative);
+         if (const YAML::Node* b = m.Find("right_hand_bias")) {
+           o.right_hand_bias = ctx.Number(*b, m.Key("right_hand_bias"));
+           if (!(o.right_hand_bias >= 0.0 && o.right_hand_bias < 0.5)) {
+             ctx.Fail(*b, m.Key("right_hand_bias"),
+                      "must be in [0, 0.5) rad, got " + Num(o.right_hand_bias));
+           }
+         }
+         m.Read("planner_resolution", &o.planner_resolution, Range::kPositive);
+       },
+       {"orca-mpc", "orca"}},
   };
   return keys;
 }
@@ -734,6 +800,17 @@ SimulationSpec ParseSimulation(const Context& ctx, const MapReader& m) {
     wind.Read("gust_time_constant", &sim.wind.gust_time_constant, Range::kPositive);
   }
   if (const YAML::Node* noise_node = m.Find("noise")) {
+    if (noise_node->IsScalar()) {
+      const std::string preset = ctx.String(*noise_node, m.Key("noise"));
+      if (preset == "realistic") {
+        sim.noise = SensorNoiseSpec::Realistic();
+      } else if (preset != "none") {
+        ctx.Fail(*noise_node, m.Key("noise"),
+                 "unknown noise preset '" + preset +
+                     "'; known: realistic, none (or a map {position, velocity, attitude, rate})");
+      }
+      return sim;
+    }
     MapReader noise(ctx, *noise_node, m.Key("noise"));
     noise.Allow({"position", "velocity", "attitude", "rate"});
     noise.Read("position", &sim.noise.position, Range::kNonNegative);

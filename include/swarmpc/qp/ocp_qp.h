@@ -92,6 +92,12 @@ struct OcpQpSolution {
   double objective = 0.0;
 };
 
+/// The MPC warm start: shifts every per-stage list of `solution` one stage earlier where the
+/// sizes of stages k and k+1 agree (x, u, pi, lam_x, lam_u, lam_g, slack_x, slack_g; the last
+/// entry is kept), then sets x[0] = x0. Entries whose neighbour differs in size (stage 0's empty
+/// general rows, the last stage's empty inputs) stay as they were.
+void ShiftOcpQpSolution(const Eigen::VectorXd& x0, OcpQpSolution* solution);
+
 /// KKT residuals of a primal-dual candidate, computed by `ComputeKktResiduals`: the common
 /// referee of every OCP-QP backend. All residuals are absolute ∞-norms (≥ 0); `MaxRelative`
 /// divides each by the size of the terms it is made of.

@@ -104,12 +104,6 @@ struct QpBenchmarkSequence {
 QpBenchmarkSequence GenerateQpBenchmarkSequence(const QpBenchmarkCase& bench_case,
                                                 const QpBenchmarkSequenceOptions& options);
 
-/// The MPC warm start: shifts every per-stage list of `solution` one stage earlier where the
-/// sizes of stages k and k+1 agree (x, u, pi, lam_x, lam_u, lam_g, slack_x, slack_g; the last
-/// entry is kept), then sets x[0] = x0. Entries whose neighbour differs in size (stage 0's empty
-/// general rows, the last stage's empty inputs) stay as they were.
-void ShiftOcpQpSolution(const Eigen::VectorXd& x0, OcpQpSolution* solution);
-
 /// Number of general rows of `solution` with value ≥ d_hi − tol or ≤ d_lo + tol.
 int CountActiveGeneralRows(const OcpQp& qp, const OcpQpSolution& solution, double tol = 1e-6);
 

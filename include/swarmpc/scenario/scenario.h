@@ -39,6 +39,9 @@ struct SensorNoiseSpec {
   double velocity = 0.0;  ///< [m/s]
   double attitude = 0.0;  ///< [rad]
   double rate = 0.0;      ///< [rad/s]
+  /// `noise: realistic`: an onboard estimator fusing motion capture or RTK-GNSS with an IMU
+  /// (σ 2 cm, 5 cm/s, 0.3°, 0.6°/s).
+  static SensorNoiseSpec Realistic() { return {0.02, 0.05, 0.005, 0.01}; }
 };
 
 /// Wind: a constant mean plus gusts (first-order Gauss–Markov per axis).
@@ -89,9 +92,39 @@ struct CentralizedSpec {
   double collision_l1 = 1e3;       ///< penalty w s, ≥ 0 (exact once larger than the multiplier)
 };
 
+/// Settings of the decentralised ORCA controllers (types `orca-mpc`, `orca`; thesis ch. 4,
+/// docs/orca.md). Every drone is a sphere of radius body radius + `agent_margin` / 2 for its
+/// neighbours, stretched by `z_scale` vertically (the downwash ellipsoid): two drones keep
+/// their centres out of {d : d_x² + d_y² + (d_z / z_scale)² < R²}, R = 2 body radius +
+/// agent_margin.
+struct OrcaSpec {
+  double tau = 2.0;      ///< ORCA time horizon τ [s] > 0 (step l of the MPC uses τ − l·dt)
+  double tau_min = 0.5;  ///< floor of τ − l·dt [s], 0 < tau_min ≤ tau
+  double agent_margin = 0.4;     ///< [m] ≥ 0, added to the two body radii
+  double z_scale = 1.5;          ///< ≥ 1; vertical stretch of the collision ellipsoid
+  double sensing_radius = 10.0;  ///< [m] > 0; neighbours farther away are not seen
+  int max_neighbors = 10;  ///< K ≥ 1; only the K nearest sensed neighbours constrain a drone
+  /// Drones broadcast their predicted plans; neighbours use them instead of constant-velocity
+  /// predictions (Algorithm 2 with communication).
+  bool share_plans = false;
+  /// Penalty ½ w₂ s² + w₁ s on an ORCA violation s [m/s] (soft constraints, both ≥ 0, not both
+  /// 0): keeps the QP feasible when plant mismatch or noise causes slight overlap.
+  double slack_l2 = 1e4, slack_l1 = 1e3;
+  double obstacle_margin = 0.2;  ///< [m] ≥ 0; d_min to polytopes = body radius + margin
+  /// Polytopes whose half-spaces enter one drone's QP: the nearest ones within reach, ≤ this.
+  int max_obstacles = 6;
+  /// Deadlock breaking: every ORCA normal is turned by this angle [rad] about the vertical
+  /// (counter-clockwise seen from above), so that both drones of a pair dodge to their right.
+  /// 0 ≤ bias < 0.5; 0 disables it.
+  double right_hand_bias = 0.1;
+  double planner_resolution = 0.25;  ///< [m] > 0, cell of the global path planner's grid
+};
+
 /// Controller settings shared by the controller types.
 struct ControllerSpec {
-  std::string type = "tracking";   ///< "tracking" (others arrive with later controllers)
+  /// `orca-mpc` (decentralised, the default), `orca`, `tracking`, `centralized`,
+  /// `centralized-joint`.
+  std::string type = "orca-mpc";
   double dt = 0.1;                 ///< control period [s], a multiple of the physics step
   int horizon = 20;                ///< prediction steps T ≥ 1
   std::string solver = "riccati";  ///< QP backend by name (`MakeQpSolver`)
@@ -105,6 +138,10 @@ struct ControllerSpec {
   TerminalCost terminal_cost = TerminalCost::kLqr;
   double solver_time_budget_s = 0.0;  ///< ≤ 0: none
   CentralizedSpec centralized;        ///< types `centralized`, `centralized-joint`
+  OrcaSpec orca;                      ///< types `orca-mpc`, `orca`
+  /// Worker threads of the per-drone controllers (≥ 0; 0: one per core). Results are the same
+  /// for every thread count.
+  int threads = 1;
 };
 
 /// A complete mission (scenario format version 1, see docs/scenario-format.md).

@@ -102,6 +102,56 @@ TEST(CliTest, BadInputExitsTwo) {
   EXPECT_NE(r.output.find("controller.horizon"), std::string::npos) << r.output;
 }
 
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+TEST(CliTest, RunThreadsFliesTheOrcaMpcAndDoesNotChangeTheResult) {
+  const fs::path two = TempDir("threads2");
+  const Result r = RunCli("run hexagon-swap --threads 2 -q --out " + two.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::ifstream metrics_file(two / "metrics.json");
+  ASSERT_TRUE(metrics_file.good());
+  const nlohmann::json m = nlohmann::json::parse(metrics_file);
+  EXPECT_EQ(m["scenario"], "hexagon-swap");
+  EXPECT_EQ(m["controller"], "orca-mpc");
+  EXPECT_EQ(m["agents"], 6);
+  EXPECT_NEAR(m["sim_time_s"].get<double>(), 30.0, 1e-6);
+  EXPECT_EQ(m["solve_time_ms"]["count"], 6 * 300);  // one solve per drone per tick
+  EXPECT_EQ(m["collisions"], 0);
+  EXPECT_EQ(m["all_reached"], true);
+  // controller.threads: "results are the same for every thread count".
+  const fs::path one = TempDir("threads1");
+  ASSERT_EQ(RunCli("run hexagon-swap --threads 1 -q --out " + one.string()).exit_code, 0);
+  const std::string trajectory = ReadText(two / "trajectory.csv");
+  EXPECT_GT(trajectory.size(), 1000u);
+  EXPECT_EQ(trajectory, ReadText(one / "trajectory.csv"));
+  EXPECT_EQ(ReadText(two / "predictions.csv"), ReadText(one / "predictions.csv"));
+}
+
+TEST(CliTest, BadThreadsExitsTwoNamingTheOption) {
+  for (const char* bad : {"-1", "2000"}) {
+    const Result r = RunCli(std::string("run hexagon-swap -q --threads ") + bad + " --out " +
+                            TempDir("threads_bad").string());
+    EXPECT_EQ(r.exit_code, 2) << bad << ": " << r.output;
+    EXPECT_NE(r.output.find("--threads must be an integer in 0..1024"), std::string::npos)
+        << r.output;
+    EXPECT_EQ(r.output.find("swarmpc run:"), std::string::npos) << "flew anyway: " << r.output;
+  }
+  const Result word = RunCli("run hexagon-swap -q --threads two");
+  EXPECT_EQ(word.exit_code, 2) << word.output;
+  EXPECT_NE(word.output.find("--threads"), std::string::npos) << word.output;
+  // The scenario key is checked like every other.
+  const Result set = RunCli("run hexagon-swap -q --set controller.threads=-1");
+  EXPECT_EQ(set.exit_code, 2) << set.output;
+  EXPECT_NE(set.output.find("--set: controller.threads: must be an integer in 0..1024"),
+            std::string::npos)
+      << set.output;
+}
+
 TEST(CliTest, HelpAndVersionExitZero) {
   EXPECT_EQ(RunCli("--help").exit_code, 0);
   const Result v = RunCli("--version");

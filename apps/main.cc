@@ -194,7 +194,7 @@ int main(int argc, char** argv) {
   app.add_flag("-v,--verbose", verbose, "Log solver and controller details to stderr");
 
   std::string scenario_arg, out_dir, controller;
-  std::optional<long long> seed;
+  std::optional<long long> seed, threads;
   std::vector<std::string> sets;
   bool quiet = false;
   CLI::App* run = app.add_subcommand("run", "Fly a scenario in closed loop and write its results");
@@ -204,6 +204,9 @@ int main(int argc, char** argv) {
   run->add_option("--controller", controller, "Controller type, overrides controller.type");
   run->add_option("--seed", seed, "Random seed, overrides simulation.seed");
   run->add_option("--set", sets, "Override a scenario key: key.path=value (repeatable)");
+  run->add_option("--threads", threads,
+                  "Worker threads of per-drone controllers (0: one per core), overrides "
+                  "controller.threads; results do not depend on it");
   run->add_flag("-q,--quiet", quiet, "No progress output");
 
   CLI::App* scenarios = app.add_subcommand("scenarios", "List the built-in scenarios");
@@ -242,7 +245,15 @@ int main(int argc, char** argv) {
       verbose ? swarmpc::LogLevel::kDebug : swarmpc::LogLevel::kWarning);
 
   try {
-    if (*run) return RunCommand(scenario_arg, out_dir, controller, seed, sets, quiet);
+    if (*run) {
+      if (threads) {
+        if (*threads < 0 || *threads > 1024) {
+          throw UsageError("--threads must be an integer in 0..1024 (0: one per core)");
+        }
+        sets.push_back("controller.threads=" + std::to_string(*threads));
+      }
+      return RunCommand(scenario_arg, out_dir, controller, seed, sets, quiet);
+    }
     if (*scenarios) return ScenariosCommand();
     if (*validate) return ValidateCommand(validate_file, validate_sets);
     for (size_t i = 0; i < runners.size(); ++i) {

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "swarmpc/common/log.h"
 #include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/control/orca_mpc.h"
 #include "swarmpc/control/orca_velocity.h"
@@ -54,6 +55,11 @@ std::vector<std::string> AvailableControllerTypes() {
 
 std::unique_ptr<SwarmController> MakeController(const Scenario& scenario) {
   const std::string& type = scenario.controller.type;
+  if (scenario.controller.threads != 1 && type != "orca-mpc" && type != "orca") {
+    Log(LogLevel::kWarning, "controller.threads = " + std::to_string(scenario.controller.threads) +
+                                " is used only by the per-drone controllers orca-mpc and orca; '" +
+                                type + "' runs on one thread");
+  }
   if (type == "tracking") return std::make_unique<TrackingSwarmController>(scenario);
   if (type == "orca-mpc") return MakeOrcaMpcController(scenario);
   if (type == "orca") return MakeOrcaVelocityController(scenario);

@@ -52,4 +52,58 @@ inline void NearObstacles(const std::vector<Polytope>& obstacles, const Vec3& p,
   if (static_cast<int>(out->size()) > limit) out->resize(static_cast<size_t>(limit));
 }
 
+/// Deadlock resolution by priority, for narrow passages (a window, a gap between pillars) where
+/// the right-hand bias has no room to act: drones meeting in the passage stop in front of each
+/// other for good. A drone that has made no progress toward its goal for `kStallTime` while a
+/// neighbour of higher priority (smaller index, which every drone knows from the broadcast) is
+/// within `kYieldRadius` and nearly still, yields: for `kYieldTime` it heads for a point
+/// `kYieldDistance` away from that neighbour instead of its target, then resumes. The drone of
+/// highest priority in a jam never yields, so the jam clears in priority order.
+class StallYield {
+ public:
+  static constexpr double kStallTime = 3.0;      ///< [s] without 0.3 m of progress
+  static constexpr double kYieldRadius = 3.0;    ///< [m]
+  static constexpr double kStillSpeed = 0.3;     ///< [m/s] "nearly still"
+  static constexpr double kYieldTime = 4.0;      ///< [s]
+  static constexpr double kYieldDistance = 2.5;  ///< [m]
+  static constexpr double kNearGoal = 0.5;       ///< [m] a drone this close to its goal is done
+
+  /// The target for this step: `target`, or the retreat point while yielding. `state_of(j)`
+  /// gives neighbour j's broadcast state. O(K).
+  template <class StateOf>
+  Vec3 Adjust(int self, const Vec3& p, const Vec3& goal, const Vec3& target, double time,
+              const std::vector<int>& neighbors, const StateOf& state_of) {
+    if (time < yield_until_) return retreat_;
+    const double dist = (p - goal).norm();
+    if (dist < best_dist_ - 0.3 || dist < kNearGoal) {
+      best_dist_ = dist;
+      best_time_ = time;
+      return target;
+    }
+    if (time - best_time_ < kStallTime) return target;
+    for (int j : neighbors) {  // nearest first
+      if (j >= self) continue;
+      const auto& xj = state_of(j);
+      const Vec3 away = p - xj.template segment<3>(0);
+      if (away.norm() > kYieldRadius || xj.template segment<3>(3).norm() > kStillSpeed) continue;
+      const Vec3 dir = away.norm() > 1e-6 ? Vec3(away.normalized()) : Vec3::UnitX();
+      retreat_ = p + kYieldDistance * dir;
+      yield_until_ = time + kYieldTime;
+      best_time_ = yield_until_;  // progress is measured afresh after the yield
+      best_dist_ = 1e300;
+      ++yields_;
+      return retreat_;
+    }
+    return target;
+  }
+  int yields() const { return yields_; }
+
+ private:
+  double best_dist_ = 1e300;  // smallest distance to the goal seen [m]
+  double best_time_ = 0.0;    // when [s]
+  double yield_until_ = -1e300;
+  Vec3 retreat_ = Vec3::Zero();
+  int yields_ = 0;
+};
+
 }  // namespace swarmpc::internal

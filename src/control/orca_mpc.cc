@@ -95,6 +95,7 @@ struct OrcaMpc::Agent {
   bool plan_valid = false;
   int consecutive_fallbacks = 0;
   PathFollower follower;
+  internal::StallYield stall_yield;
   // Scratch, reused every step.
   std::vector<int> neighbors;
   std::vector<std::pair<double, int>> near_obstacles;
@@ -115,7 +116,7 @@ OrcaMpc::OrcaMpc(const VehicleParams& vehicle, const WorldSpec& world, int num_a
     PathPlannerOptions po;
     po.resolution = options_.orca.planner_resolution;
     // The path keeps a little more than d_min (a window must be wider than about
-    // 2 (d_min + 0.05) + 2 cells to be found); a line of sight needs d_min.
+    // 2 (d_min + 0.05) + 2 cells to be found).
     po.clearance = d_min + 0.05;
     sh.planner =
         std::make_shared<PathPlanner>(world.bounds_min, world.bounds_max, sh.obstacles, po);
@@ -128,7 +129,7 @@ OrcaMpc::OrcaMpc(const VehicleParams& vehicle, const WorldSpec& world, int num_a
   sh.plan_ok.assign(na, 0);
   sh.next_ok.assign(na, 0);
   for (int i = 0; i < num_agents; ++i) {
-    auto agent = std::make_unique<Agent>(sh.planner, d_min);
+    auto agent = std::make_unique<Agent>(sh.planner, options_.SightClearance());
     agent->qp = sh.tracking.qp();
     for (int k = 1; k <= n_h; ++k) {
       OcpQpStage& st = agent->qp.stages[static_cast<size_t>(k)];
@@ -203,7 +204,9 @@ void OrcaMpc::StepAgent(int i, const std::vector<State>& measured, const std::ve
   internal::NearObstacles(sh.obstacles, p0, reach, obstacle_rows, &a.near_obstacles);
 
   // Cost: track hover at the target (2.9); q_k = −Q_k x_ref with only positions non-zero.
-  const Vec3 target = a.follower.Target(p0, goals[is], time);
+  const Vec3 target =
+      a.stall_yield.Adjust(i, p0, goals[is], a.follower.Target(p0, goals[is], time), time,
+                           a.neighbors, [&](int j) -> const State& { return measured[j]; });
   OcpQp& qp = a.qp;
   qp.x0 = x0;
   const OrcaPairShape shape = options_.PairShape();

@@ -38,7 +38,7 @@ class OrcaVelocityController final : public SwarmController {
     }
     const size_t n = scenario.agents.size();
     agents_.reserve(n);
-    for (size_t i = 0; i < n; ++i) agents_.emplace_back(planner, options.ObstacleDistance());
+    for (size_t i = 0; i < n; ++i) agents_.emplace_back(planner, options.SightClearance());
     max_speed_ = options.tracking.limits.velocity.minCoeff();
   }
   std::string name() const override { return "orca"; }
@@ -79,6 +79,7 @@ class OrcaVelocityController final : public SwarmController {
     Agent(std::shared_ptr<const PathPlanner> planner, double clearance)
         : follower(std::move(planner), clearance) {}
     PathFollower follower;
+    internal::StallYield stall_yield;
     std::vector<int> neighbors;
     std::vector<std::pair<double, int>> near;
     std::vector<OrcaPlane> planes;
@@ -90,7 +91,11 @@ class OrcaVelocityController final : public SwarmController {
     const OrcaSpec& orca = options_.orca;
     const State& x = observation.agents[is].state;
     const Vec3 p = Position(x), v = Velocity(x);
-    const Vec3 target = a.follower.Target(p, observation.agents[is].goal, observation.time);
+    index_.Nearest(p, orca.max_neighbors, orca.sensing_radius, i, &a.neighbors);
+    const Vec3& goal = observation.agents[is].goal;
+    const Vec3 target = a.stall_yield.Adjust(
+        i, p, goal, a.follower.Target(p, goal, observation.time), observation.time, a.neighbors,
+        [&](int j) -> const State& { return observation.agents[static_cast<size_t>(j)].state; });
     const Vec3 to_target = target - p;
     const double dist = to_target.norm();
     const Vec3 preferred =
@@ -98,7 +103,6 @@ class OrcaVelocityController final : public SwarmController {
                     : Vec3::Zero();
 
     a.planes.clear();
-    index_.Nearest(p, orca.max_neighbors, orca.sensing_radius, i, &a.neighbors);
     const OrcaPairShape shape = options_.PairShape();
     const double c = std::cos(orca.right_hand_bias), s = std::sin(orca.right_hand_bias);
     for (int j : a.neighbors) {

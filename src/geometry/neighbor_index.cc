@@ -1,6 +1,8 @@
 #include "swarmpc/geometry/neighbor_index.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <nanoflann.hpp>
 #include <utility>
 
@@ -21,6 +23,37 @@ struct PointCloud {
 
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointCloud>,
                                                    PointCloud, 3, size_t>;
+
+/// A nanoflann result set that keeps the `capacity` smallest (distance², index) pairs in
+/// lexicographic order, so that ties at the cut-off go to the smaller indices. nanoflann's
+/// KNNResultSet keeps whichever tied point the traversal meets first, and the tree only offers
+/// a point whose distance is strictly below worstDist(): once full, worstDist() is the next
+/// double above the current worst, so that tied points are still offered.
+class FirstByDistanceThenIndex {
+ public:
+  FirstByDistanceThenIndex(size_t capacity, std::vector<std::pair<double, size_t>>* hits)
+      : capacity_(capacity), hits_(hits) {
+    hits_->clear();
+    hits_->reserve(capacity + 1);
+  }
+  size_t size() const { return hits_->size(); }
+  bool full() const { return hits_->size() == capacity_; }
+  bool addPoint(double dist, size_t index) {
+    const std::pair<double, size_t> hit(dist, index);
+    if (full() && !(hit < hits_->back())) return true;
+    hits_->insert(std::upper_bound(hits_->begin(), hits_->end(), hit), hit);
+    if (hits_->size() > capacity_) hits_->pop_back();
+    return true;  // go on searching
+  }
+  double worstDist() const {
+    return full() ? std::nextafter(hits_->back().first, std::numeric_limits<double>::infinity())
+                  : std::numeric_limits<double>::max();
+  }
+
+ private:
+  size_t capacity_;
+  std::vector<std::pair<double, size_t>>* hits_;
+};
 
 }  // namespace
 
@@ -45,29 +78,15 @@ void NeighborIndex::Nearest(const Vec3& query, int k, double radius, int exclude
                             std::vector<int>* out) const {
   out->clear();
   if (!tree_ || points_.empty() || k <= 0) return;
-  // One more than asked for, in case `exclude` is among the nearest. Ties at the cut-off
-  // distance are settled by the tree, deterministically for the same points.
+  // One more than asked for, in case `exclude` is among the nearest.
   const size_t want = std::min(points_.size(), static_cast<size_t>(k) + 1);
-  thread_local std::vector<size_t> indices;
-  thread_local std::vector<double> dist_sq;
-  indices.resize(want);
-  dist_sq.resize(want);
-  nanoflann::KNNResultSet<double, size_t, size_t> result(want);
-  result.init(indices.data(), dist_sq.data());
-  tree_->index.findNeighbors(result, query.data(), nanoflann::SearchParams());
-  const size_t found = result.size();
-  // (distance², index) pairs sorted lexicographically: nearest first, ties by index.
   thread_local std::vector<std::pair<double, size_t>> hits;
-  hits.clear();
+  FirstByDistanceThenIndex result(want, &hits);
+  tree_->index.findNeighbors(result, query.data(), nanoflann::SearchParams());
   const double r_sq = radius * radius;
-  for (size_t n = 0; n < found; ++n) {
-    if (static_cast<int>(indices[n]) == exclude || dist_sq[n] > r_sq) continue;
-    hits.emplace_back(dist_sq[n], indices[n]);
-  }
-  std::sort(hits.begin(), hits.end());
   for (const auto& [d, i] : hits) {
-    if (static_cast<int>(out->size()) == k) break;
-    out->push_back(static_cast<int>(i));
+    if (static_cast<int>(out->size()) == k || d > r_sq) break;
+    if (static_cast<int>(i) != exclude) out->push_back(static_cast<int>(i));
   }
 }
 

@@ -702,8 +702,11 @@ const std::vector<ControllerKey>& ControllerKeys() {
          m.Read("tau", &o.tau, Range::kPositive);
          m.Read("tau_min", &o.tau_min, Range::kPositive);
          if (o.tau_min > o.tau) {
-           ctx.Fail(node, key,
-                    "tau_min (" + Num(o.tau_min) + ") must be <= tau (" + Num(o.tau) + ")");
+           // At the key the user wrote: tau_min when given, else tau (below the default floor).
+           const char* at = m.Find("tau_min") ? "tau_min" : "tau";
+           ctx.Fail(*m.Find(at), m.Key(at),
+                    "tau_min (" + Num(o.tau_min) + ") must be <= tau (" + Num(o.tau) + ")" +
+                        (m.Find("tau_min") ? "" : "; lower tau_min too"));
          }
          m.Read("agent_margin", &o.agent_margin, Range::kNonNegative);
          if (const YAML::Node* z = m.Find("z_scale")) {

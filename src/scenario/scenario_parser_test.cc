@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <numbers>
 #include <set>
 #include <string>
@@ -159,7 +160,22 @@ TEST(ScenarioParserTest, MinimalDocumentGetsTheDefaults) {
   EXPECT_EQ(s.world.bounds_min, defaults.world.bounds_min);
   EXPECT_EQ(s.world.bounds_max, defaults.world.bounds_max);
   EXPECT_TRUE(s.world.obstacles.empty());
-  EXPECT_EQ(s.controller.type, "tracking");
+  // No `type`: the decentralised ORCA-MPC, one worker thread, the OrcaSpec defaults.
+  EXPECT_EQ(s.controller.type, "orca-mpc");
+  EXPECT_EQ(s.controller.threads, 1);
+  EXPECT_DOUBLE_EQ(s.controller.orca.tau, 2.0);
+  EXPECT_DOUBLE_EQ(s.controller.orca.tau_min, 0.5);
+  EXPECT_DOUBLE_EQ(s.controller.orca.agent_margin, 0.4);
+  EXPECT_DOUBLE_EQ(s.controller.orca.z_scale, 1.5);
+  EXPECT_DOUBLE_EQ(s.controller.orca.sensing_radius, 10.0);
+  EXPECT_EQ(s.controller.orca.max_neighbors, 10);
+  EXPECT_FALSE(s.controller.orca.share_plans);
+  EXPECT_DOUBLE_EQ(s.controller.orca.slack_l2, 1e4);
+  EXPECT_DOUBLE_EQ(s.controller.orca.slack_l1, 1e3);
+  EXPECT_DOUBLE_EQ(s.controller.orca.obstacle_margin, 0.2);
+  EXPECT_EQ(s.controller.orca.max_obstacles, 6);
+  EXPECT_DOUBLE_EQ(s.controller.orca.right_hand_bias, 0.1);
+  EXPECT_DOUBLE_EQ(s.controller.orca.planner_resolution, 0.25);
   EXPECT_DOUBLE_EQ(s.controller.dt, defaults.controller.dt);
   EXPECT_EQ(s.controller.horizon, defaults.controller.horizon);
   EXPECT_EQ(s.controller.discretization, Discretization::kZeroOrderHold);
@@ -169,6 +185,8 @@ TEST(ScenarioParserTest, MinimalDocumentGetsTheDefaults) {
   EXPECT_EQ(s.simulation.seed, 1u);
   EXPECT_TRUE(s.simulation.rotor_dynamics);
   EXPECT_FALSE(s.simulation.drag);
+  EXPECT_DOUBLE_EQ(s.simulation.noise.position, 0.0);
+  EXPECT_DOUBLE_EQ(s.simulation.noise.rate, 0.0);
   EXPECT_EQ(s.description, "");
 }
 
@@ -447,6 +465,217 @@ TEST(ScenarioParserTest, ControllerTypes) {
               4, "controller.type", "unknown controller type 'pid'; known: tracking, orca-mpc");
 }
 
+TEST(ScenarioParserTest, OrcaKeysParseIntoOrcaSpec) {
+  for (const char* type : {"orca-mpc", "orca"}) {
+    SCOPED_TRACE(type);
+    const Scenario s =
+        ParseScenario(WithAgents(std::string("controller:\n  type: ") + type +
+                                     R"(
+  threads: 3
+  orca:
+    tau: 3.5
+    tau_min: 0.75
+    agent_margin: 0.3
+    z_scale: 2.5
+    sensing_radius: 7.5
+    max_neighbors: 64
+    share_plans: true
+    penalty: {l2: 500, l1: 0}
+    obstacle_margin: 0.15
+    max_obstacles: 0
+    right_hand_bias: 0.25
+    planner_resolution: 0.5
+)",
+                                 "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"),
+                      "t.yaml");
+    const OrcaSpec& o = s.controller.orca;
+    EXPECT_EQ(s.controller.type, type);
+    EXPECT_EQ(s.controller.threads, 3);
+    EXPECT_DOUBLE_EQ(o.tau, 3.5);
+    EXPECT_DOUBLE_EQ(o.tau_min, 0.75);
+    EXPECT_DOUBLE_EQ(o.agent_margin, 0.3);
+    EXPECT_DOUBLE_EQ(o.z_scale, 2.5);
+    EXPECT_DOUBLE_EQ(o.sensing_radius, 7.5);
+    EXPECT_EQ(o.max_neighbors, 64);
+    EXPECT_TRUE(o.share_plans);
+    EXPECT_DOUBLE_EQ(o.slack_l2, 500.0);
+    EXPECT_DOUBLE_EQ(o.slack_l1, 0.0);
+    EXPECT_DOUBLE_EQ(o.obstacle_margin, 0.15);
+    EXPECT_EQ(o.max_obstacles, 0);
+    EXPECT_DOUBLE_EQ(o.right_hand_bias, 0.25);
+    EXPECT_DOUBLE_EQ(o.planner_resolution, 0.5);
+    // The centralised settings are untouched.
+    EXPECT_DOUBLE_EQ(s.controller.centralized.agent_margin, CentralizedSpec().agent_margin);
+  }
+  // Keys left out keep their defaults; the range ends are accepted.
+  const Scenario s = ParseScenario(
+      WithAgents("controller: {orca: {tau: 0.5, tau_min: 0.5, z_scale: 1, max_neighbors: 1,"
+                 " right_hand_bias: 0, penalty: {l1: 0}}}\n",
+                 "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"),
+      "t.yaml");
+  const OrcaSpec& o = s.controller.orca;
+  EXPECT_EQ(s.controller.type, "orca-mpc");
+  EXPECT_DOUBLE_EQ(o.tau, 0.5);
+  EXPECT_DOUBLE_EQ(o.tau_min, 0.5);
+  EXPECT_DOUBLE_EQ(o.z_scale, 1.0);
+  EXPECT_EQ(o.max_neighbors, 1);
+  EXPECT_DOUBLE_EQ(o.right_hand_bias, 0.0);
+  EXPECT_DOUBLE_EQ(o.slack_l2, 1e4);
+  EXPECT_DOUBLE_EQ(o.slack_l1, 0.0);
+  EXPECT_DOUBLE_EQ(o.agent_margin, 0.4);
+  EXPECT_DOUBLE_EQ(o.sensing_radius, 10.0);
+  EXPECT_EQ(o.max_obstacles, 6);
+  EXPECT_DOUBLE_EQ(o.planner_resolution, 0.25);
+  // An override reaches the same fields.
+  EXPECT_DOUBLE_EQ(ParseScenario(kMinimal, "t.yaml", {ParseOverride("controller.orca.tau=4")})
+                       .controller.orca.tau,
+                   4.0);
+}
+
+TEST(ScenarioParserTest, OrcaRangeErrorsNameFileLineAndKey) {
+  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
+  // Line 3 `controller:`, 4 `type:`, 5 `orca:`, 6 the orca entry.
+  const auto orca = [&](const std::string& entry) {
+    return WithAgents("controller:\n  type: orca-mpc\n  orca:\n    " + entry + "\n", agent);
+  };
+  ExpectError(orca("tau: 0"), 6, "controller.orca.tau", "must be > 0, got 0");
+  ExpectError(orca("tau: -1"), 6, "controller.orca.tau", "must be > 0, got -1");
+  ExpectError(orca("tau_min: 0"), 6, "controller.orca.tau_min", "must be > 0");
+  ExpectError(orca("z_scale: 0.99"), 6, "controller.orca.z_scale", "must be in [1, 10], got 0.99");
+  ExpectError(orca("z_scale: 10.5"), 6, "controller.orca.z_scale", "must be in [1, 10]");
+  ExpectError(orca("z_scale: .inf"), 6, "controller.orca.z_scale", "must be a finite number");
+  ExpectError(orca("max_neighbors: 0"), 6, "controller.orca.max_neighbors",
+              "must be an integer in 1..64, got 0");
+  ExpectError(orca("max_neighbors: 65"), 6, "controller.orca.max_neighbors",
+              "must be an integer in 1..64, got 65");
+  ExpectError(orca("max_neighbors: 2.5"), 6, "controller.orca.max_neighbors",
+              "expected an integer");
+  ExpectError(orca("max_obstacles: -1"), 6, "controller.orca.max_obstacles",
+              "must be an integer in 0..64, got -1");
+  ExpectError(orca("max_obstacles: 65"), 6, "controller.orca.max_obstacles", "0..64");
+  ExpectError(orca("right_hand_bias: 0.5"), 6, "controller.orca.right_hand_bias",
+              "must be in [0, 0.5) rad, got 0.5");
+  ExpectError(orca("right_hand_bias: -0.1"), 6, "controller.orca.right_hand_bias",
+              "must be in [0, 0.5) rad, got -0.1");
+  ExpectError(orca("agent_margin: -0.1"), 6, "controller.orca.agent_margin", "must be >= 0");
+  ExpectError(orca("obstacle_margin: -0.1"), 6, "controller.orca.obstacle_margin", "must be >= 0");
+  ExpectError(orca("sensing_radius: 0"), 6, "controller.orca.sensing_radius", "must be > 0");
+  ExpectError(orca("planner_resolution: 0"), 6, "controller.orca.planner_resolution",
+              "must be > 0");
+  ExpectError(orca("share_plans: yes"), 6, "controller.orca.share_plans", "expected true or false");
+  ExpectError(orca("penalty: {l2: 0, l1: 0}"), 6, "controller.orca.penalty",
+              "l2 and l1 must not both be 0");
+  ExpectError(orca("penalty: {l2: -1}"), 6, "controller.orca.penalty.l2", "must be >= 0");
+  ExpectError(orca("penalty: {l3: 1}"), 6, "controller.orca.penalty.l3", "unknown key");
+  ExpectError(orca("penalty: 5"), 6, "controller.orca.penalty", "expected a mapping");
+  ExpectError(orca("tua: 1"), 6, "controller.orca.tua", "unknown key (did you mean 'tau'?)");
+  ExpectError(orca("max_neighbours: 4"), 6, "controller.orca.max_neighbours",
+              "did you mean 'max_neighbors'");
+  ExpectError(WithAgents("controller: {orca: 3}\n", agent), 3, "controller.orca",
+              "expected a mapping");
+  // tau_min > tau is reported at tau_min when it was written, else at tau (the default
+  // tau_min, 0.5 s, exceeds it).
+  ExpectError(orca("tau: 1\n    tau_min: 1.5"), 7, "controller.orca.tau_min",
+              "tau_min (1.5) must be <= tau (1)");
+  ExpectError(orca("tau: 0.3"), 6, "controller.orca.tau",
+              "tau_min (0.5) must be <= tau (0.3); lower tau_min too");
+  // orca belongs to the ORCA types only.
+  for (const char* type : {"tracking", "centralized", "centralized-joint"}) {
+    SCOPED_TRACE(type);
+    ExpectError(
+        WithAgents(std::string("controller:\n  type: ") + type + "\n  orca: {tau: 2}\n", agent), 5,
+        "controller.orca", std::string("unknown key; allowed here: type, dt"));
+    const ErrorInfo e = ParseError(
+        WithAgents(std::string("controller:\n  type: ") + type + "\n  orca: {tau: 2}\n", agent));
+    EXPECT_NE(e.what.find(std::string("(for controller type ") + type + ")"), std::string::npos)
+        << e.what;
+  }
+  // ... and the centralised keys to the centralised types: not to the default orca-mpc.
+  ExpectError(WithAgents("controller:\n  agent_margin: 0.3\n", agent), 4, "controller.agent_margin",
+              "(for controller type orca-mpc)");
+  ExpectError(WithAgents("controller:\n  type: orca\n  method: sqp\n", agent), 5,
+              "controller.method", "unknown key");
+  ExpectError(kMinimal, 0, "controller.orca.max_neighbors",
+              "(from --set controller.orca.max_neighbors=0)",
+              {ParseOverride("controller.orca.max_neighbors=0")}, "--set");
+}
+
+TEST(ScenarioParserTest, ControllerThreads) {
+  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
+  for (const int n : {0, 1, 8, 1024}) {
+    const Scenario s = ParseScenario(
+        WithAgents("controller:\n  threads: " + std::to_string(n) + "\n", agent), "t.yaml");
+    EXPECT_EQ(s.controller.threads, n);
+  }
+  // Every controller type accepts it.
+  for (const std::string& type : KnownControllerTypes()) {
+    const Scenario s = ParseScenario(
+        WithAgents("controller: {type: " + type + ", threads: 4}\n", agent), "t.yaml");
+    EXPECT_EQ(s.controller.threads, 4) << type;
+  }
+  ExpectError(WithAgents("controller:\n  threads: -1\n", agent), 4, "controller.threads",
+              "must be an integer in 0..1024 (0: one per core), got -1");
+  ExpectError(WithAgents("controller:\n  threads: 2000\n", agent), 4, "controller.threads",
+              "must be an integer in 0..1024 (0: one per core), got 2000");
+  ExpectError(WithAgents("controller:\n  threads: 1.5\n", agent), 4, "controller.threads",
+              "expected an integer");
+  ExpectError(WithAgents("controller:\n  threads: all\n", agent), 4, "controller.threads",
+              "expected an integer");
+  ExpectError(kMinimal, 0, "controller.threads", "got 2000 (from --set controller.threads=2000)",
+              {ParseOverride("controller.threads=2000")}, "--set");
+  EXPECT_EQ(
+      ParseScenario(kMinimal, "t.yaml", {ParseOverride("controller.threads=0")}).controller.threads,
+      0);
+}
+
+TEST(ScenarioParserTest, NoisePresets) {
+  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
+  const SensorNoiseSpec realistic = SensorNoiseSpec::Realistic();
+  EXPECT_DOUBLE_EQ(realistic.position, 0.02);
+  EXPECT_DOUBLE_EQ(realistic.velocity, 0.05);
+  EXPECT_DOUBLE_EQ(realistic.attitude, 0.005);
+  EXPECT_DOUBLE_EQ(realistic.rate, 0.01);
+  for (const char* spelling : {"realistic", "\"realistic\""}) {
+    SCOPED_TRACE(spelling);
+    const Scenario s = ParseScenario(
+        WithAgents(std::string("simulation:\n  noise: ") + spelling + "\n", agent), "t.yaml");
+    EXPECT_DOUBLE_EQ(s.simulation.noise.position, realistic.position);
+    EXPECT_DOUBLE_EQ(s.simulation.noise.velocity, realistic.velocity);
+    EXPECT_DOUBLE_EQ(s.simulation.noise.attitude, realistic.attitude);
+    EXPECT_DOUBLE_EQ(s.simulation.noise.rate, realistic.rate);
+  }
+  // The other simulation keys still apply whatever their order relative to the preset.
+  const Scenario mixed =
+      ParseScenario(WithAgents("simulation: {noise: realistic, rate: 500, seed: 9, drag: true,"
+                               " wind: {mean: [1, 0, 0]}}\n",
+                               agent),
+                    "t.yaml");
+  EXPECT_DOUBLE_EQ(mixed.simulation.noise.position, 0.02);
+  EXPECT_DOUBLE_EQ(mixed.simulation.rate, 500.0);
+  EXPECT_EQ(mixed.simulation.seed, 9u);
+  EXPECT_TRUE(mixed.simulation.drag);
+  EXPECT_EQ(mixed.simulation.wind.mean, Vec3(1, 0, 0));
+
+  const Scenario none = ParseScenario(WithAgents("simulation:\n  noise: none\n", agent), "t.yaml");
+  EXPECT_DOUBLE_EQ(none.simulation.noise.position, 0.0);
+  EXPECT_DOUBLE_EQ(none.simulation.noise.velocity, 0.0);
+  EXPECT_DOUBLE_EQ(none.simulation.noise.attitude, 0.0);
+  EXPECT_DOUBLE_EQ(none.simulation.noise.rate, 0.0);
+  // --set replaces a written noise map by the preset.
+  const Scenario set =
+      ParseScenario(kExample, "example.yaml", {ParseOverride("simulation.noise=realistic")});
+  EXPECT_DOUBLE_EQ(set.simulation.noise.velocity, 0.05);
+
+  ExpectError(WithAgents("simulation:\n  noise: loud\n", agent), 4, "simulation.noise",
+              "unknown noise preset 'loud'; known: realistic, none");
+  ExpectError(WithAgents("simulation:\n  noise: Realistic\n", agent), 4, "simulation.noise",
+              "unknown noise preset 'Realistic'");
+  ExpectError(WithAgents("simulation:\n  noise: [0.1, 0.1]\n", agent), 4, "simulation.noise",
+              "expected a mapping");
+  ExpectError(kMinimal, 0, "simulation.noise", "unknown noise preset 'loud'",
+              {ParseOverride("simulation.noise=loud")}, "--set");
+}
+
 TEST(ScenarioParserTest, CircleGeneratorMakesAntipodalGoals) {
   const Scenario s =
       ParseScenario(WithAgents("",
@@ -647,8 +876,10 @@ TEST(BuiltinScenariosTest, EveryBuiltinParsesAndMatchesItsFile) {
     if (entry.path().extension() == ".yaml") files.insert(entry.path().stem().string());
   }
   EXPECT_EQ(names, files);
-  for (const char* name : {"single-hover", "point-to-point", "hexagon-expand", "cube-demo",
-                           "hexagon-swap", "rectangle-swap", "head-on", "triangle-teams"}) {
+  for (const char* name :
+       {"single-hover", "point-to-point", "hexagon-expand", "cube-demo", "hexagon-swap",
+        "rectangle-swap", "head-on", "triangle-teams", "obstacle-field", "circle-swap-16",
+        "sphere-swap-32", "forest", "window"}) {
     EXPECT_TRUE(names.count(name)) << name;
   }
   EXPECT_EQ(builtins.front().name, "single-hover");
@@ -683,10 +914,11 @@ TEST(BuiltinScenariosTest, BuiltinsHaveTheStatedGeometry) {
   }
 
   // Swap missions: the goals are a permutation of the starts.
-  for (const char* name : {"hexagon-swap", "rectangle-swap", "head-on", "triangle-teams"}) {
+  for (const char* name :
+       {"hexagon-swap", "rectangle-swap", "head-on", "triangle-teams", "circle-swap-16"}) {
     SCOPED_TRACE(name);
     const Scenario s = LoadScenario(name);
-    EXPECT_EQ(s.controller.type, "centralized");
+    EXPECT_EQ(s.controller.type, "orca-mpc");
     EXPECT_GE(s.agents.size(), 4u);
     for (const AgentSpec& a : s.agents) {
       EXPECT_TRUE(std::any_of(s.agents.begin(), s.agents.end(), [&](const AgentSpec& b) {
@@ -694,6 +926,155 @@ TEST(BuiltinScenariosTest, BuiltinsHaveTheStatedGeometry) {
       }));
     }
   }
+}
+
+/// The smallest signed distance from the straight segment start → goal to any obstacle, by
+/// sampling 2001 points (≤ 9 mm apart on the built-ins); `which` gets that obstacle's index.
+double StraightLineClearance(const Scenario& s, const AgentSpec& a, int* which = nullptr) {
+  double closest = std::numeric_limits<double>::infinity();
+  for (int step = 0; step <= 2000; ++step) {
+    const Vec3 p = a.start + (step / 2000.0) * (a.goal - a.start);
+    for (std::size_t j = 0; j < s.world.obstacles.size(); ++j) {
+      const double d = s.world.obstacles[j].shape.SignedDistance(p);
+      if (d < closest) {
+        closest = d;
+        if (which != nullptr) *which = static_cast<int>(j);
+      }
+    }
+  }
+  return closest;
+}
+
+TEST(BuiltinScenariosTest, SwapBuiltinsOfTheOrcaChapter) {
+  const Scenario circle = LoadScenario("circle-swap-16");
+  EXPECT_EQ(circle.controller.type, "orca-mpc");
+  ASSERT_EQ(circle.agents.size(), 16u);
+  const Vec3 circle_center(0, 0, 3);
+  for (std::size_t i = 0; i < 16; ++i) {
+    const AgentSpec& a = circle.agents[i];
+    EXPECT_EQ(a.name, std::string(1, 'd').append(std::to_string(i + 1)));
+    EXPECT_NEAR((a.start - circle_center).norm(), 6.0, 1e-12);
+    EXPECT_NEAR(a.start.z(), 3.0, 1e-12);
+    EXPECT_LT((a.goal - (2.0 * circle_center - a.start)).norm(), 1e-12);
+    // Antipodal on an even circle: d(i) flies to d(i+8)'s start, through the centre.
+    EXPECT_LT((a.goal - circle.agents[(i + 8) % 16].start).norm(), 1e-12);
+    // Neighbours on the circle are 2·6·sin(π/16) ≈ 2.34 m apart.
+    EXPECT_NEAR((a.start - circle.agents[(i + 1) % 16].start).norm(),
+                12.0 * std::sin(std::numbers::pi / 16), 1e-12);
+  }
+  EXPECT_DOUBLE_EQ(circle.duration, 45.0);
+
+  const Scenario sphere = LoadScenario("sphere-swap-32");
+  EXPECT_EQ(sphere.controller.type, "orca-mpc");
+  ASSERT_EQ(sphere.agents.size(), 32u);
+  const Vec3 sphere_center(0, 0, 7.5);
+  double lowest = 1e9, highest = -1e9, min_separation = 1e9;
+  for (std::size_t i = 0; i < 32; ++i) {
+    const AgentSpec& a = sphere.agents[i];
+    EXPECT_NEAR((a.start - sphere_center).norm(), 6.0, 1e-12);
+    EXPECT_NEAR((a.goal - sphere_center).norm(), 6.0, 1e-12);
+    EXPECT_LT((a.start + a.goal - 2.0 * sphere_center).norm(), 1e-12);
+    lowest = std::min({lowest, a.start.z(), a.goal.z()});
+    highest = std::max({highest, a.start.z(), a.goal.z()});
+    for (std::size_t j = 0; j < i; ++j) {
+      min_separation = std::min(min_separation, (a.start - sphere.agents[j].start).norm());
+    }
+  }
+  // A Fibonacci lattice is not symmetric under p → −p: unlike the circle, a goal is not
+  // another drone's start. Point k sits at z = 7.5 + 6 (1 − (2k + 1)/32).
+  for (const AgentSpec& a : sphere.agents) {
+    for (const AgentSpec& b : sphere.agents) EXPECT_GT((a.goal - b.start).norm(), 0.1);
+  }
+  EXPECT_NEAR(highest, 7.5 + 6.0 * (1.0 - 1.0 / 32), 1e-12);
+  EXPECT_NEAR(lowest, 7.5 - 6.0 * (1.0 - 1.0 / 32), 1e-12);
+  EXPECT_GT(lowest, sphere.world.bounds_min.z());
+  EXPECT_LT(highest, sphere.world.bounds_max.z());
+  EXPECT_GT(min_separation, 3.0);
+}
+
+TEST(BuiltinScenariosTest, ForestBlocksEveryStraightLine) {
+  const Scenario s = LoadScenario("forest");
+  EXPECT_EQ(s.controller.type, "orca-mpc");
+  ASSERT_EQ(s.agents.size(), 8u);
+  ASSERT_EQ(s.world.obstacles.size(), 12u);
+  const int hulls = static_cast<int>(
+      std::count_if(s.world.obstacles.begin(), s.world.obstacles.end(),
+                    [](const ObstacleSpec& o) { return o.kind == ObstacleSpec::Kind::kHull; }));
+  EXPECT_EQ(hulls, 2);
+  // Pillars from the ground to at least 5 m; the drones fly at 2 to 3 m.
+  for (const ObstacleSpec& o : s.world.obstacles) {
+    double bottom = 1e9, top = -1e9;
+    for (const Vec3& v : o.shape.vertices()) {
+      bottom = std::min(bottom, v.z());
+      top = std::max(top, v.z());
+    }
+    EXPECT_NEAR(bottom, 0.0, 1e-9);
+    EXPECT_GE(top, 5.0 - 1e-9);
+  }
+  // Two perpendicular streams: 17 m along x or along y at a constant height.
+  int along_x = 0, along_y = 0, through = 0, touching = 0;
+  const double body = s.vehicle.body_radius;
+  for (const AgentSpec& a : s.agents) {
+    SCOPED_TRACE(a.name);
+    const Vec3 d = a.goal - a.start;
+    EXPECT_DOUBLE_EQ(d.z(), 0.0);
+    EXPECT_GE(a.start.z(), 2.0);
+    EXPECT_LE(a.start.z(), 3.0);
+    EXPECT_DOUBLE_EQ(d.head<2>().norm(), 17.0);
+    along_x += d.y() == 0.0;
+    along_y += d.x() == 0.0;
+    // Flying straight breaks the ORCA obstacle margin (body radius + 0.2 m) of some pillar.
+    const double clearance = StraightLineClearance(s, a);
+    EXPECT_LT(clearance, body + s.controller.orca.obstacle_margin);
+    through += clearance < 0.0;
+    touching += clearance < body;
+  }
+  EXPECT_EQ(along_x, 4);
+  EXPECT_EQ(along_y, 4);
+  // ew1 and ew2 fly through a pillar, five more would touch one (a clearance below the body
+  // radius); only we2 would not, passing 0.37 m from a pillar.
+  EXPECT_EQ(through, 2);
+  EXPECT_EQ(touching, 7);
+}
+
+TEST(BuiltinScenariosTest, WindowIsTheOnlyWayThroughTheWall) {
+  const Scenario s = LoadScenario("window");
+  EXPECT_EQ(s.controller.type, "orca-mpc");
+  ASSERT_EQ(s.agents.size(), 6u);
+  ASSERT_EQ(s.world.obstacles.size(), 4u);
+  // The plane x = 0, sampled on a 0.5 m grid (off the edges), inside the bounds: blocked
+  // everywhere except the open window |y| < 1, 2 < z < 4.
+  int open = 0;
+  for (double y = s.world.bounds_min.y() + 0.25; y < s.world.bounds_max.y(); y += 0.5) {
+    for (double z = s.world.bounds_min.z() + 0.25; z < s.world.bounds_max.z(); z += 0.5) {
+      const Vec3 p(0, y, z);
+      const bool blocked = std::any_of(s.world.obstacles.begin(), s.world.obstacles.end(),
+                                       [&](const ObstacleSpec& o) { return o.shape.Contains(p); });
+      const bool in_window = std::abs(y) < 1.0 && z > 2.0 && z < 4.0;
+      EXPECT_EQ(blocked, !in_window) << p.transpose();
+      open += !blocked;
+    }
+  }
+  EXPECT_EQ(open, 16);  // 4 x 4 grid points in the 2 m x 2 m window
+  // The wall is 0.3 m thick.
+  EXPECT_TRUE(s.world.obstacles[0].shape.Contains(Vec3(0.14, -4, 3)));
+  EXPECT_FALSE(s.world.obstacles[0].shape.Contains(Vec3(0.16, -4, 3)));
+  int west = 0;
+  for (const AgentSpec& a : s.agents) {
+    SCOPED_TRACE(a.name);
+    // Each drone changes sides: |x| = 5 at start and goal, opposite signs.
+    EXPECT_DOUBLE_EQ(std::abs(a.start.x()), 5.0);
+    EXPECT_DOUBLE_EQ(a.goal.x(), -a.start.x());
+    west += a.start.x() < 0;
+    // Every straight line runs into the wall (beside, above or below the window): flying
+    // straight does not get through.
+    const double t = a.start.x() / (a.start.x() - a.goal.x());  // where the line meets x = 0
+    const Vec3 cross = a.start + t * (a.goal - a.start);
+    EXPECT_FALSE(std::abs(cross.y()) < 1.0 && cross.z() > 2.0 && cross.z() < 4.0)
+        << cross.transpose();
+    EXPECT_LT(StraightLineClearance(s, a), 0.0);
+  }
+  EXPECT_EQ(west, 3);
 }
 
 TEST(BuiltinScenariosTest, HexagonExpandPathsStayApartWithoutAvoidance) {

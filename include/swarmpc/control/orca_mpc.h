@@ -29,6 +29,9 @@ struct OrcaMpcOptions {
   OrcaPairShape PairShape() const;
   /// d_min from a drone's centre to a polytope.
   double ObstacleDistance() const { return tracking.body_radius + orca.obstacle_margin; }
+  /// The clearance a line of sight to a waypoint needs: body radius + half the margin (a drone
+  /// pressed slightly inside its soft d_min still sees the path ahead).
+  double SightClearance() const { return tracking.body_radius + 0.5 * orca.obstacle_margin; }
 };
 
 /// One control step of the whole swarm.

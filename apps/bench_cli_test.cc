@@ -1,4 +1,5 @@
-// End-to-end tests of `swarmpc bench qp`: exit codes, the table and the JSON document.
+// End-to-end tests of `swarmpc bench qp` and `swarmpc bench orca`: exit codes, the table and the
+// JSON document.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -101,6 +102,90 @@ TEST(BenchCliTest, BadOptionsExitTwo) {
            Case{"bench qp --solvers ipopt,ipopt --plant wobbly", "--plant"},
            Case{"bench qp --solvers ipopt,ipopt --json /nonexistent-dir/x.json", "--json"},
            Case{"bench", "subcommand"},
+       }) {
+    const Result r = RunCli(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.message), std::string::npos) << c.args << "\n" << r.output;
+  }
+}
+
+TEST(BenchCliTest, OrcaWritesTheTableAndTheJson) {
+  const fs::path dir = TempDir("orca_json");
+  const fs::path json_path = dir / "orca.json";
+  const Result r = RunCli("bench orca --quick --sizes 16 --threads 1,2 --steps 5 -q --json " +
+                          json_path.string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* text :
+       {"per drone per control step", "whole step", "QP solve", "neighbour query",
+        "target (issue 5)", "Python prototype", "same-run baseline: ipopt",
+        "wall time per control step", "growth", "speed-up",
+        "re-fly a case: swarmpc run sphere-swap-32 --set agents.0.count=16"}) {
+    EXPECT_NE(r.output.find(text), std::string::npos) << text << "\n" << r.output;
+  }
+  std::ifstream in(json_path);
+  ASSERT_TRUE(in.good());
+  const nlohmann::json j = nlohmann::json::parse(in);
+  for (const char* key :
+       {"options", "target_median_ms", "prototype_step_ms", "drone_case", "scaling"}) {
+    ASSERT_TRUE(j.contains(key)) << key;
+  }
+  const nlohmann::json& d = j["drone_case"];
+  for (const char* key : {"agents", "steps", "horizon", "max_neighbors", "step_ms", "neighbors",
+                          "qp_ms", "qp_iterations", "query_ms", "rest_ms", "reference",
+                          "target_met", "prototype_ratio", "overrides"}) {
+    ASSERT_TRUE(d.contains(key)) << key;
+  }
+  EXPECT_EQ(d["agents"], 16);
+  EXPECT_EQ(d["steps"], 5);
+  EXPECT_EQ(d["horizon"], 20);
+  EXPECT_EQ(d["neighbors"]["mean"], 10.0);
+  EXPECT_EQ(d["min_neighbors"], 10);
+  EXPECT_GT(d["step_ms"]["median"].get<double>(), 0.0);
+  EXPECT_TRUE(d["target_met"].is_boolean());
+  EXPECT_EQ(d["reference"]["solver"], "ipopt");
+  EXPECT_EQ(d["reference"]["qp_ms"]["count"], 5);
+  EXPECT_GT(d["reference"]["speedup"].get<double>(), 0.0);
+  ASSERT_EQ(j["scaling"].size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    const nlohmann::json& row = j["scaling"][k];
+    EXPECT_EQ(row["agents"], 16);
+    EXPECT_EQ(row["threads"], k + 1);
+    EXPECT_EQ(row["steps"], 5);
+    for (const char* key : {"median", "p95", "mean", "max", "count"}) {
+      ASSERT_TRUE(row["step_wall_ms"].contains(key)) << key;
+    }
+    EXPECT_EQ(row["step_wall_ms"]["count"], 5);
+    EXPECT_GT(row["step_wall_ms"]["median"].get<double>(), 0.0);
+    EXPECT_EQ(row["mean_neighbors"], 10.0);
+    EXPECT_EQ(row["growth"], 1.0);
+    EXPECT_TRUE(row["thread_speedup"].is_number());
+  }
+  fs::remove_all(dir);
+}
+
+TEST(BenchCliTest, OrcaSkipReferenceRunsWithoutIpopt) {
+  const Result r = RunCli("bench orca --quick --skip-reference -q");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("same-run baseline: skipped"), std::string::npos) << r.output;
+}
+
+TEST(BenchCliTest, OrcaBadOptionsExitTwo) {
+  struct Case {
+    const char* args;
+    const char* message;
+  };
+  for (const Case& c : {
+           Case{"bench orca --sizes 0", "--sizes"},
+           Case{"bench orca --sizes 16,1", "--sizes: 1 is not in 2..10000"},
+           Case{"bench orca --sizes abc", "--sizes"},
+           Case{"bench orca --threads -1", "--threads"},
+           Case{"bench orca --threads 1,5000", "--threads: 5000"},
+           Case{"bench orca --steps 0", "--steps"},
+           Case{"bench orca --drone-agents 5", "--drone-agents"},
+           Case{"bench orca --drone-steps 0", "--drone-steps"},
+           Case{"bench orca --reference-drones 100", "--reference-drones"},
+           Case{"bench orca --quick --json /nonexistent-dir/x.json", "--json"},
+           Case{"bench orca --no-such-flag", "no-such-flag"},
        }) {
     const Result r = RunCli(c.args);
     EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.output;

@@ -1,5 +1,6 @@
 // `swarmpc bench`: the benchmark command group. `bench qp` times the structured QP solver
-// against the IPOPT reference on the closed-loop firefly tracking QP sequences (issue 3).
+// against the IPOPT reference on the closed-loop firefly tracking QP sequences (issue 3);
+// `bench orca` (bench_orca_command.cc) times the decentralised ORCA-MPC (issue 5).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
@@ -14,6 +15,10 @@
 #include "swarmpc/qp/qp_benchmark.h"
 
 namespace swarmpc::cli {
+
+// Defined in bench_orca_command.cc: adds `bench orca` to `bench` and returns its runner.
+CommandRunner AddBenchOrcaCommand(CLI::App* bench);
+
 namespace {
 
 struct BenchQpArgs {
@@ -219,7 +224,9 @@ const bool kRegistered = RegisterCommand(50, [](CLI::App& app) -> CommandRunner 
   qp->add_option("--json", args->json, "Write the results as JSON to FILE");
   qp->add_option("--dump", args->dump, "Write every instance to DIR/<case>/ (plain text)");
   qp->add_flag("-q,--quiet", args->quiet, "No progress lines on stderr");
-  return [qp, args]() -> int {
+  CommandRunner run_orca = AddBenchOrcaCommand(bench);
+  CLI::App* orca = bench->get_subcommand("orca");
+  return [qp, args, orca, run_orca]() -> int {
     if (*qp) {
       try {
         return RunBenchQp(*args);
@@ -227,7 +234,8 @@ const bool kRegistered = RegisterCommand(50, [](CLI::App& app) -> CommandRunner 
         throw UsageError(e.what());
       }
     }
-    throw UsageError("bench: give a benchmark (qp)");
+    if (*orca) return run_orca();
+    throw UsageError("bench: give a benchmark (qp, orca)");
   };
 });
 

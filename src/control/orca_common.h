@@ -52,6 +52,33 @@ inline void NearObstacles(const std::vector<Polytope>& obstacles, const Vec3& p,
   if (static_cast<int>(out->size()) > limit) out->resize(static_cast<size_t>(limit));
 }
 
+/// The K neighbours that matter most among the sensed ones: `candidates` (nearest first) are
+/// ranked by their distance at closest approach within `tau` [s] if both drones kept their
+/// velocities, min over t ∈ [0, τ] of ‖d + t w‖ (d = p_j − p, w = v_j − v); ties keep the
+/// nearer. In a converging crowd the nearest K can all be drones flying alongside while a
+/// faster one closes in from behind them. Keeps at most `k` in `candidates`. O(C log C).
+template <class StateOf>
+void MostThreateningFirst(const Vec3& p, const Vec3& v, double tau, int k, const StateOf& state_of,
+                          std::vector<int>* candidates,
+                          std::vector<std::pair<double, int>>* scratch) {
+  scratch->clear();
+  for (size_t rank = 0; rank < candidates->size(); ++rank) {
+    const auto& xj = state_of((*candidates)[rank]);
+    const Vec3 d = xj.template segment<3>(0) - p;
+    const Vec3 w = xj.template segment<3>(3) - v;
+    const double ww = w.squaredNorm();
+    const double t = ww > 1e-12 ? std::clamp(-d.dot(w) / ww, 0.0, tau) : 0.0;
+    scratch->emplace_back((d + t * w).squaredNorm(), static_cast<int>(rank));
+  }
+  std::sort(scratch->begin(), scratch->end());
+  const size_t keep = std::min(scratch->size(), static_cast<size_t>(std::max(k, 0)));
+  std::vector<int> chosen(keep);  // small (K entries)
+  for (size_t n = 0; n < keep; ++n) {
+    chosen[n] = (*candidates)[static_cast<size_t>((*scratch)[n].second)];
+  }
+  *candidates = std::move(chosen);
+}
+
 /// Deadlock resolution by priority, for narrow passages (a window, a gap between pillars) where
 /// the right-hand bias has no room to act: drones meeting in the passage stop in front of each
 /// other for good. A drone that has made no progress toward its goal for `kStallTime` while a

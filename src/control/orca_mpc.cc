@@ -98,7 +98,7 @@ struct OrcaMpc::Agent {
   internal::StallYield stall_yield;
   // Scratch, reused every step.
   std::vector<int> neighbors;
-  std::vector<std::pair<double, int>> near_obstacles;
+  std::vector<std::pair<double, int>> threat_scratch, near_obstacles;
   std::vector<Vec3> own_pos, own_vel;
 };
 
@@ -193,8 +193,12 @@ void OrcaMpc::StepAgent(int i, const std::vector<State>& measured, const std::ve
     }
   }
 
-  // Neighbours a drone could sense: the K nearest within the sensing radius. O(log N + K).
-  sh.index.Nearest(p0, orca.max_neighbors, orca.sensing_radius, i, &a.neighbors);
+  // Neighbours a drone could sense within the sensing radius: the 3K nearest, of which the K
+  // closest at predicted closest approach. O(log N + K log K).
+  sh.index.Nearest(p0, 3 * orca.max_neighbors, orca.sensing_radius, i, &a.neighbors);
+  internal::MostThreateningFirst(
+      p0, v0, orca.tau, orca.max_neighbors, [&](int j) -> const State& { return measured[j]; },
+      &a.neighbors, &a.threat_scratch);
   result->neighbors[is] = static_cast<int>(a.neighbors.size());
 
   // Polytopes within reach of the horizon, nearest first. O(M) distance queries.
@@ -351,7 +355,19 @@ OrcaMpcResult OrcaMpc::Step(const std::vector<State>& measured, const std::vecto
   std::vector<Vec3> positions(na);
   for (size_t i = 0; i < na; ++i) positions[i] = Position(measured[i]);
   sh.index.Build(positions);
-  sh.pool.ForEach(num_agents_, [&](int i) { StepAgent(i, measured, goals, time, &result); });
+  sh.pool.ForEach(num_agents_, [&](int i) {
+    try {
+      StepAgent(i, measured, goals, time, &result);
+    } catch (...) {  // only allocation failure can get here: brake this drone
+      const size_t is = static_cast<size_t>(i);
+      agents_[is]->plan_valid = false;
+      agents_[is]->have_warm = false;
+      sh.next_ok[is] = 0;
+      result.fallback[is] = 1;
+      result.wrenches[is] = sh.tracking.FallbackWrench(measured[is]);
+      result.predicted[is].clear();
+    }
+  });
   std::swap(sh.plan_pos, sh.next_pos);
   std::swap(sh.plan_vel, sh.next_vel);
   std::swap(sh.plan_ok, sh.next_ok);

@@ -67,7 +67,14 @@ class OrcaVelocityController final : public SwarmController {
     index_.Build(positions_);
     pool_.ForEach(static_cast<int>(n), [&](int i) {
       const Clock::time_point t0 = Clock::now();
-      (*commands)[static_cast<size_t>(i)] = StepAgent(i, observation);
+      AgentCommand& command = (*commands)[static_cast<size_t>(i)];
+      try {
+        command = StepAgent(i, observation);
+      } catch (...) {  // only allocation failure can get here: brake this drone
+        command.wrench = tracking_.FallbackWrench(observation.agents[static_cast<size_t>(i)].state);
+        command.fallback = true;
+        command.predicted_positions.clear();
+      }
       stats->solve_times_s[static_cast<size_t>(i)] = Seconds(t0);
     });
     for (const AgentCommand& c : *commands) stats->solver_failures += c.fallback ? 1 : 0;
@@ -81,7 +88,7 @@ class OrcaVelocityController final : public SwarmController {
     PathFollower follower;
     internal::StallYield stall_yield;
     std::vector<int> neighbors;
-    std::vector<std::pair<double, int>> near;
+    std::vector<std::pair<double, int>> threat_scratch, near;
     std::vector<OrcaPlane> planes;
   };
 
@@ -91,11 +98,16 @@ class OrcaVelocityController final : public SwarmController {
     const OrcaSpec& orca = options_.orca;
     const State& x = observation.agents[is].state;
     const Vec3 p = Position(x), v = Velocity(x);
-    index_.Nearest(p, orca.max_neighbors, orca.sensing_radius, i, &a.neighbors);
+    const auto state_of = [&](int j) -> const State& {
+      return observation.agents[static_cast<size_t>(j)].state;
+    };
+    index_.Nearest(p, 3 * orca.max_neighbors, orca.sensing_radius, i, &a.neighbors);
+    internal::MostThreateningFirst(p, v, orca.tau, orca.max_neighbors, state_of, &a.neighbors,
+                                   &a.threat_scratch);
     const Vec3& goal = observation.agents[is].goal;
-    const Vec3 target = a.stall_yield.Adjust(
-        i, p, goal, a.follower.Target(p, goal, observation.time), observation.time, a.neighbors,
-        [&](int j) -> const State& { return observation.agents[static_cast<size_t>(j)].state; });
+    const Vec3 target =
+        a.stall_yield.Adjust(i, p, goal, a.follower.Target(p, goal, observation.time),
+                             observation.time, a.neighbors, state_of);
     const Vec3 to_target = target - p;
     const double dist = to_target.norm();
     const Vec3 preferred =

@@ -33,13 +33,13 @@ Vec3 PathFollower::Target(const Vec3& position, const Vec3& goal, double time) {
   }
   // The furthest waypoint in sight, never going back along the path. O(path length ×
   // obstacles) segment tests; paths after shortcutting have a handful of waypoints.
-  const int last = static_cast<int>(path_.size()) - 1;
   int visible = planner_->FurthestVisible(path_, position, next_, sight_clearance_);
   if (visible == next_ && !planner_->SegmentClear(position, path_[next_], sight_clearance_)) {
-    Replan(position, goal, time);  // pushed off the path
+    Replan(position, goal, time);  // pushed off the path (the path may change size)
     visible = planner_->FurthestVisible(path_, position, next_, sight_clearance_);
   }
-  next_ = std::max(next_, std::min(visible, last));
+  const int last = static_cast<int>(path_.size()) - 1;  // a path has ≥ 2 waypoints
+  next_ = std::min(std::max(next_, visible), last);
   // Progress: the remaining length along the path from here.
   double remaining = (path_[next_] - position).norm();
   for (int i = next_; i < last; ++i) remaining += (path_[i + 1] - path_[i]).norm();

@@ -6,6 +6,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "control/swarm_commands.h"
 #include "swarmpc/common/log.h"
 
 namespace swarmpc {
@@ -431,14 +432,7 @@ class CentralizedSwarmController final : public SwarmController {
       goals_[i] = have ? observation.agents[i].goal : Vec3::Zero();
     }
     CentralizedMpcResult r = mpc_.Step(measured_, goals_);
-    for (size_t i = 0; i < n; ++i) {
-      AgentCommand& c = (*commands)[i];
-      c.wrench = r.wrenches[i];
-      c.fallback = r.fallback[i] != 0;
-      c.predicted_positions = std::move(r.predicted[i]);
-    }
-    stats->solve_times_s = std::move(r.solve_times_s);
-    stats->solver_failures = r.failures;
+    internal::MoveToCommands(&r, commands, stats);
     stats->wall_time_s = Seconds(start);
   }
 

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "control/orca_common.h"
+#include "control/swarm_commands.h"
 #include "swarmpc/control/agent_pool.h"
 #include "swarmpc/control/path_follower.h"
 #include "swarmpc/geometry/neighbor_index.h"
@@ -399,14 +400,7 @@ class OrcaMpcSwarmController final : public SwarmController {
       goals_[i] = have ? observation.agents[i].goal : Vec3::Zero();
     }
     OrcaMpcResult r = mpc_.Step(measured_, goals_, observation.time);
-    for (size_t i = 0; i < n; ++i) {
-      AgentCommand& c = (*commands)[i];
-      c.wrench = r.wrenches[i];
-      c.fallback = r.fallback[i] != 0;
-      c.predicted_positions = std::move(r.predicted[i]);
-    }
-    stats->solve_times_s = std::move(r.solve_times_s);
-    stats->solver_failures = r.failures;
+    internal::MoveToCommands(&r, commands, stats);
     stats->wall_time_s = Seconds(start);
   }
 

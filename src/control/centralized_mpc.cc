@@ -8,16 +8,13 @@
 
 #include "control/swarm_commands.h"
 #include "swarmpc/common/log.h"
+#include "swarmpc/common/timing.h"
 
 namespace swarmpc {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
 
 }  // namespace
 
@@ -205,7 +202,7 @@ CentralizedMpc::SqpResult CentralizedMpc::SolveSqp(const ObcaNlpAgent& agent,
   OcpQpSolution& sol = qp_warm_[static_cast<size_t>(solver_index)];
   OcpQpSolution best;
   for (int it = 0; it < max_iterations; ++it) {
-    if (it > 0 && deadline_s > 0 && Seconds(start) > deadline_s) break;
+    if (it > 0 && deadline_s > 0 && SecondsSince(start) > deadline_s) break;
     // Linearise every keep-out constraint at the current points: n·p ≥ n·c + d_min (exact dual).
     for (int k = 1; k <= n_h; ++k) {
       OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
@@ -343,11 +340,11 @@ CentralizedMpcResult CentralizedMpc::Step(const std::vector<State>& measured,
         }
         double remaining = 0.0;
         if (options_.time_budget_s > 0) {
-          remaining = std::max(1e-9, options_.time_budget_s - Seconds(start));
+          remaining = std::max(1e-9, options_.time_budget_s - SecondsSince(start));
         }
         SqpResult r = SolveSqp(problem.agents[i], guess_x[i], options_.sqp_iterations,
                                options_.sqp_tolerance, static_cast<int>(i), remaining);
-        result.solve_times_s.push_back(Seconds(t0));
+        result.solve_times_s.push_back(SecondsSince(t0));
         result.sqp_iterations = std::max(result.sqp_iterations, r.iterations);
         if (!r.ok) {
           ApplyFallback(static_cast<int>(i), measured[i], &result);
@@ -413,8 +410,8 @@ class CentralizedSwarmController final : public SwarmController {
  public:
   CentralizedSwarmController(const Scenario& scenario, const CentralizedMpcOptions& options)
       : type_(scenario.controller.type),
-        mpc_(scenario.vehicle, Obstacles(scenario), static_cast<int>(scenario.agents.size()),
-             options) {}
+        mpc_(scenario.vehicle, scenario.world.ObstacleShapes(),
+             static_cast<int>(scenario.agents.size()), options) {}
   std::string name() const override { return type_; }
 
   void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
@@ -433,15 +430,10 @@ class CentralizedSwarmController final : public SwarmController {
     }
     CentralizedMpcResult r = mpc_.Step(measured_, goals_);
     internal::MoveToCommands(&r, commands, stats);
-    stats->wall_time_s = Seconds(start);
+    stats->wall_time_s = SecondsSince(start);
   }
 
  private:
-  static std::vector<Polytope> Obstacles(const Scenario& scenario) {
-    std::vector<Polytope> out;
-    for (const ObstacleSpec& o : scenario.world.obstacles) out.push_back(o.shape);
-    return out;
-  }
   std::string type_;
   CentralizedMpc mpc_;
   std::vector<State> measured_;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -60,23 +61,21 @@ inline void NearObstacles(const std::vector<Polytope>& obstacles, const Vec3& p,
 template <class StateOf>
 void MostThreateningFirst(const Vec3& p, const Vec3& v, double tau, int k, const StateOf& state_of,
                           std::vector<int>* candidates,
-                          std::vector<std::pair<double, int>>* scratch) {
-  scratch->clear();
+                          std::vector<std::tuple<double, int, int>>* scratch) {
+  scratch->clear();  // (closest-approach distance², rank, drone index)
   for (size_t rank = 0; rank < candidates->size(); ++rank) {
-    const auto& xj = state_of((*candidates)[rank]);
+    const int j = (*candidates)[rank];
+    const auto& xj = state_of(j);
     const Vec3 d = xj.template segment<3>(0) - p;
     const Vec3 w = xj.template segment<3>(3) - v;
     const double ww = w.squaredNorm();
     const double t = ww > 1e-12 ? std::clamp(-d.dot(w) / ww, 0.0, tau) : 0.0;
-    scratch->emplace_back((d + t * w).squaredNorm(), static_cast<int>(rank));
+    scratch->emplace_back((d + t * w).squaredNorm(), static_cast<int>(rank), j);
   }
-  std::sort(scratch->begin(), scratch->end());
+  std::sort(scratch->begin(), scratch->end());  // ranks are unique: ties keep the nearer
   const size_t keep = std::min(scratch->size(), static_cast<size_t>(std::max(k, 0)));
-  std::vector<int> chosen(keep);  // small (K entries)
-  for (size_t n = 0; n < keep; ++n) {
-    chosen[n] = (*candidates)[static_cast<size_t>((*scratch)[n].second)];
-  }
-  *candidates = std::move(chosen);
+  candidates->resize(keep);
+  for (size_t n = 0; n < keep; ++n) (*candidates)[n] = std::get<2>((*scratch)[n]);
 }
 
 /// Deadlock resolution by priority, for narrow passages (a window, a gap between pillars) where
@@ -118,19 +117,16 @@ class StallYield {
       yield_until_ = time + kYieldTime;
       best_time_ = yield_until_;  // progress is measured afresh after the yield
       best_dist_ = 1e300;
-      ++yields_;
       return retreat_;
     }
     return target;
   }
-  int yields() const { return yields_; }
 
  private:
   double best_dist_ = 1e300;  // smallest distance to the goal seen [m]
   double best_time_ = 0.0;    // when [s]
   double yield_until_ = -1e300;
   Vec3 retreat_ = Vec3::Zero();
-  int yields_ = 0;
 };
 
 }  // namespace swarmpc::internal

@@ -8,6 +8,7 @@
 
 #include "control/orca_common.h"
 #include "control/swarm_commands.h"
+#include "swarmpc/common/timing.h"
 #include "swarmpc/control/agent_pool.h"
 #include "swarmpc/control/path_follower.h"
 #include "swarmpc/geometry/neighbor_index.h"
@@ -18,10 +19,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
 
 }  // namespace
 
@@ -62,6 +59,15 @@ OrcaMpcOptions OrcaMpcOptions::FromScenario(const Scenario& scenario) {
   return o;
 }
 
+std::shared_ptr<const PathPlanner> OrcaMpcOptions::MakePathPlanner(const WorldSpec& world) const {
+  if (world.obstacles.empty()) return nullptr;
+  PathPlannerOptions po;
+  po.resolution = orca.planner_resolution;
+  po.clearance = ObstacleDistance() + 0.05;  // a little more than d_min
+  return std::make_shared<PathPlanner>(world.bounds_min, world.bounds_max, world.ObstacleShapes(),
+                                       po);
+}
+
 OrcaPairShape OrcaMpcOptions::PairShape() const {
   OrcaPairShape shape;
   shape.combined_radius = 2.0 * tracking.body_radius + orca.agent_margin;
@@ -99,7 +105,8 @@ struct OrcaMpc::Agent {
   internal::StallYield stall_yield;
   // Scratch, reused every step.
   std::vector<int> neighbors;
-  std::vector<std::pair<double, int>> threat_scratch, near_obstacles;
+  std::vector<std::tuple<double, int, int>> threat_scratch;
+  std::vector<std::pair<double, int>> near_obstacles;
   std::vector<Vec3> own_pos, own_vel;
 };
 
@@ -111,17 +118,8 @@ OrcaMpc::OrcaMpc(const VehicleParams& vehicle, const WorldSpec& world, int num_a
   if (!options.IsValid(&error)) throw std::invalid_argument("orca-mpc: " + error);
   shared_ = std::make_unique<Shared>(vehicle, options_);
   Shared& sh = *shared_;
-  for (const ObstacleSpec& o : world.obstacles) sh.obstacles.push_back(o.shape);
-  const double d_min = options_.ObstacleDistance();
-  if (!sh.obstacles.empty()) {
-    PathPlannerOptions po;
-    po.resolution = options_.orca.planner_resolution;
-    // The path keeps a little more than d_min (a window must be wider than about
-    // 2 (d_min + 0.05) + 2 cells to be found).
-    po.clearance = d_min + 0.05;
-    sh.planner =
-        std::make_shared<PathPlanner>(world.bounds_min, world.bounds_max, sh.obstacles, po);
-  }
+  sh.obstacles = world.ObstacleShapes();
+  sh.planner = options_.MakePathPlanner(world);
   const int n_h = options_.tracking.horizon;
   const int ng = rows_per_stage();
   const size_t na = static_cast<size_t>(num_agents);
@@ -328,7 +326,7 @@ void OrcaMpc::StepAgent(int i, const std::vector<State>& measured, const std::ve
     result->wrenches[is] = tracking.model().u_eq;
     sh.next_ok[is] = 0;
   }
-  result->solve_times_s[is] = Seconds(start);
+  result->solve_times_s[is] = SecondsSince(start);
 }
 
 // --- the swarm
@@ -401,7 +399,7 @@ class OrcaMpcSwarmController final : public SwarmController {
     }
     OrcaMpcResult r = mpc_.Step(measured_, goals_, observation.time);
     internal::MoveToCommands(&r, commands, stats);
-    stats->wall_time_s = Seconds(start);
+    stats->wall_time_s = SecondsSince(start);
   }
 
  private:

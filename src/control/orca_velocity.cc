@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "control/orca_common.h"
+#include "swarmpc/common/timing.h"
 #include "swarmpc/control/agent_pool.h"
 #include "swarmpc/control/path_follower.h"
 #include "swarmpc/control/tracking_mpc.h"
@@ -19,23 +20,12 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
-
 class OrcaVelocityController final : public SwarmController {
  public:
   OrcaVelocityController(const Scenario& scenario, const OrcaMpcOptions& options)
       : options_(options), tracking_(scenario.vehicle, options.tracking), pool_(options.threads) {
-    for (const ObstacleSpec& o : scenario.world.obstacles) obstacles_.push_back(o.shape);
-    std::shared_ptr<const PathPlanner> planner;
-    if (!obstacles_.empty()) {
-      PathPlannerOptions po;
-      po.resolution = options.orca.planner_resolution;
-      po.clearance = options.ObstacleDistance() + 0.05;
-      planner = std::make_shared<PathPlanner>(scenario.world.bounds_min, scenario.world.bounds_max,
-                                              obstacles_, po);
-    }
+    obstacles_ = scenario.world.ObstacleShapes();
+    const std::shared_ptr<const PathPlanner> planner = options.MakePathPlanner(scenario.world);
     const size_t n = scenario.agents.size();
     agents_.reserve(n);
     for (size_t i = 0; i < n; ++i) agents_.emplace_back(planner, options.SightClearance());
@@ -59,7 +49,7 @@ class OrcaVelocityController final : public SwarmController {
         c.predicted_positions.clear();
       }
       stats->solver_failures = static_cast<int>(n);
-      stats->wall_time_s = Seconds(start);
+      stats->wall_time_s = SecondsSince(start);
       return;
     }
     positions_.resize(n);
@@ -75,10 +65,10 @@ class OrcaVelocityController final : public SwarmController {
         command.fallback = true;
         command.predicted_positions.clear();
       }
-      stats->solve_times_s[static_cast<size_t>(i)] = Seconds(t0);
+      stats->solve_times_s[static_cast<size_t>(i)] = SecondsSince(t0);
     });
     for (const AgentCommand& c : *commands) stats->solver_failures += c.fallback ? 1 : 0;
-    stats->wall_time_s = Seconds(start);
+    stats->wall_time_s = SecondsSince(start);
   }
 
  private:
@@ -88,7 +78,8 @@ class OrcaVelocityController final : public SwarmController {
     PathFollower follower;
     internal::StallYield stall_yield;
     std::vector<int> neighbors;
-    std::vector<std::pair<double, int>> threat_scratch, near;
+    std::vector<std::tuple<double, int, int>> threat_scratch;
+    std::vector<std::pair<double, int>> near;
     std::vector<OrcaPlane> planes;
   };
 

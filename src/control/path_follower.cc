@@ -27,10 +27,7 @@ void PathFollower::Replan(const Vec3& position, const Vec3& goal, double time) {
 
 Vec3 PathFollower::Target(const Vec3& position, const Vec3& goal, double time) {
   if (!planner_ || !planner_->has_obstacles()) return goal;
-  if (path_.empty() || (goal - planned_goal_).norm() > 1e-9) {
-    last_plan_time_ = -1e300;
-    Replan(position, goal, time);
-  }
+  if (path_.empty() || (goal - planned_goal_).norm() > 1e-9) Replan(position, goal, time);
   // The furthest waypoint in sight, never going back along the path. O(path length ×
   // obstacles) segment tests; paths after shortcutting have a handful of waypoints.
   int visible = planner_->FurthestVisible(path_, position, next_, sight_clearance_);

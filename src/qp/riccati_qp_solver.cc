@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "swarmpc/common/timing.h"
+
 namespace swarmpc {
 
 namespace {
@@ -18,10 +20,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
 
 // Row kinds inside a stage, in this order: state bounds (stages ≥ 1), input bounds, general rows.
 enum RowKind : unsigned char { kStateRow, kInputRow, kGeneralRow };
@@ -1592,7 +1590,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
   auto finish = [&](QpStatus status, const char* message) {
     summary.status = status;
     if (message != nullptr) summary.message = message;
-    summary.solve_time_s = Seconds(start);
+    summary.solve_time_s = SecondsSince(start);
     return summary;
   };
   if (solution == nullptr) return finish(QpStatus::kNumericalError, "solution is null");
@@ -1805,7 +1803,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
       status = QpStatus::kMaxIterations;
       break;
     }
-    if (options.time_budget_s > 0 && Seconds(start) > options.time_budget_s) {
+    if (options.time_budget_s > 0 && SecondsSince(start) > options.time_budget_s) {
       status = QpStatus::kTimeBudgetExceeded;
       break;
     }

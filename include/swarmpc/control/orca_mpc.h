@@ -10,6 +10,7 @@
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/orca/orca.h"
+#include "swarmpc/planning/path_planner.h"
 #include "swarmpc/qp/qp_solver.h"
 #include "swarmpc/scenario/scenario.h"
 
@@ -32,6 +33,9 @@ struct OrcaMpcOptions {
   /// The clearance a line of sight to a waypoint needs: body radius + half the margin (a drone
   /// pressed slightly inside its soft d_min still sees the path ahead).
   double SightClearance() const { return tracking.body_radius + 0.5 * orca.obstacle_margin; }
+  /// The global path planner of `world`'s obstacles (nullptr without obstacles). Its paths keep
+  /// d_min + 0.05 m: a window must be wider than about 2 (d_min + 0.05) + 2 cells to be found.
+  std::shared_ptr<const PathPlanner> MakePathPlanner(const WorldSpec& world) const;
 };
 
 /// One control step of the whole swarm.

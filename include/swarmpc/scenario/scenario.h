@@ -31,6 +31,14 @@ struct WorldSpec {
   Vec3 bounds_min = Vec3(-10, -10, 0);  ///< axis-aligned flight volume [m]
   Vec3 bounds_max = Vec3(10, 10, 10);
   std::vector<ObstacleSpec> obstacles;
+
+  /// The obstacles' polytopes, in order.
+  std::vector<Polytope> ObstacleShapes() const {
+    std::vector<Polytope> shapes;
+    shapes.reserve(obstacles.size());
+    for (const ObstacleSpec& o : obstacles) shapes.push_back(o.shape);
+    return shapes;
+  }
 };
 
 /// Gaussian noise on the measured state (σ per component group). Zero = perfect sensing.

@@ -374,10 +374,11 @@ int RunMonteCarloCommand(const MonteCarloArgs& args) {
   const Scenario scenario =
       LoadScenario(args.scenario, CollectOverrides(args.sets, args.controller, args.seed));
   const bool risk_given = !risks.empty();
-  if (risk_given && scenario.controller.type != "orca-mpc") {
+  if (risk_given && scenario.controller.type != "orca-mpc" &&
+      scenario.controller.type != "obca-risk") {
     std::fprintf(stderr,
                  "warning: --risk: controller type '%s' does not use controller.risk (only "
-                 "orca-mpc does); the risk types will fly alike\n",
+                 "orca-mpc and obca-risk do); the risk types will fly alike\n",
                  scenario.controller.type.c_str());
   }
   const fs::path out =

@@ -5,6 +5,7 @@
 #include "swarmpc/common/types.h"
 #include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/control/controller.h"
+#include "swarmpc/control/obca_risk_mpc.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/mixer.h"

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "control/orca_common.h"
+#include "control/plan_link.h"
 #include "control/swarm_commands.h"
 #include "swarmpc/common/timing.h"
 #include "swarmpc/control/agent_pool.h"
@@ -95,36 +96,9 @@ struct OrcaMpc::Shared {
   std::vector<Polytope> obstacles;
   std::vector<MovingObstacleSpec> moving;  // shapes only: their motion is perceived
   std::shared_ptr<const PathPlanner> planner;
-  // Broadcast plans x_0..x_N (positions, velocities): the ones sent at tick s are in
-  // sent[s % sent.size()] (kept for the link delay), the ones being made now in next_*; drone
-  // i writes only next_*[i], reads only sent[.].pos[j].
-  struct Broadcast {
-    std::vector<std::vector<Vec3>> pos, vel;
-    std::vector<char> ok;
-  };
-  std::vector<Broadcast> sent;
-  std::vector<std::vector<Vec3>> next_pos, next_vel;
-  std::vector<char> next_ok;
+  // Broadcast plans x_0..x_N (kept for the link delay); drone i stages only its own.
+  internal::PlanRing plans;
 };
-
-namespace {
-
-/// The last plan drone i received from neighbour `id`, sent at tick `sent`.
-struct ReceivedPlan {
-  int id = -1;
-  long sent = -1;
-  std::vector<Vec3> pos, vel;
-};
-
-/// The prediction errors drone i has seen of one neighbour (id < N) or moving obstacle
-/// (id = N + m).
-struct TrackedThing {
-  int id = -1;
-  long last_tick = 0;
-  PredictionErrorTracker errors;
-};
-
-}  // namespace
 
 struct OrcaMpc::Agent {
   Agent(std::shared_ptr<const PathPlanner> planner, double sight_clearance)
@@ -146,9 +120,9 @@ struct OrcaMpc::Agent {
   // Predictions x_0..x_N of each constraining neighbour (row r) and moving obstacle.
   std::vector<std::vector<Vec3>> nb_pos, nb_vel, mv_pos;
   std::vector<PredictionErrorTracker*> nb_errors, mv_errors;  // null: no risk samples
-  std::vector<ReceivedPlan> received;                         // plans from neighbours (share_plans)
+  internal::PlanInbox received;                               // plans from neighbours (share_plans)
   // Risk: error buffers per neighbour / moving obstacle (stable addresses: nb_errors points in).
-  std::vector<std::unique_ptr<TrackedThing>> tracked;
+  internal::ErrorRecords tracked;
   double max_margin = 0.0;  // the largest tightening of the last QP [m]
 };
 
@@ -165,13 +139,8 @@ OrcaMpc::OrcaMpc(const VehicleParams& vehicle, const WorldSpec& world, int num_a
   sh.planner = options_.MakePathPlanner(world);
   const int n_h = options_.tracking.horizon;
   const int ng = rows_per_stage();
-  const size_t na = static_cast<size_t>(num_agents);
   const std::vector<Vec3> plan(static_cast<size_t>(n_h) + 1, Vec3::Zero());
-  sh.next_pos.assign(na, plan);
-  sh.next_vel = sh.next_pos;
-  sh.next_ok.assign(na, 0);
-  sh.sent.resize(1);  // grows to the link delay + 1 on the first step that knows it
-  sh.sent[0] = {sh.next_pos, sh.next_vel, sh.next_ok};
+  sh.plans.Reset(num_agents, n_h);  // grows to the link delay + 1 on the first step that knows it
   const int k_max = options_.orca.max_neighbors;
   for (int i = 0; i < num_agents; ++i) {
     auto agent = std::make_unique<Agent>(sh.planner, options_.SightClearance());
@@ -225,44 +194,9 @@ double OrcaMpc::last_max_margin(int agent) const {
 
 // --- one drone -----------------------------------------------------------------------------------
 
-namespace {
-
-/// The error buffer of thing `id` in `tracked` (created when new), stamped with `tick`. Things
-/// not seen for more than `horizon` ticks are dropped first, so the list holds only what the
-/// drone has been watching. O(T) for T tracked things.
-PredictionErrorTracker* TrackerFor(std::vector<std::unique_ptr<TrackedThing>>* tracked, int id,
-                                   long tick, int horizon, int samples) {
-  for (size_t k = 0; k < tracked->size();) {
-    if (tick - (*tracked)[k]->last_tick > horizon && (*tracked)[k]->id != id) {
-      (*tracked)[k] = std::move(tracked->back());  // the objects stay where they are
-      tracked->pop_back();
-    } else {
-      ++k;
-    }
-  }
-  for (const std::unique_ptr<TrackedThing>& t : *tracked) {
-    if (t->id == id) {
-      t->last_tick = tick;
-      return &t->errors;
-    }
-  }
-  tracked->push_back(std::make_unique<TrackedThing>(
-      TrackedThing{id, tick, PredictionErrorTracker(horizon, samples)}));
-  return &tracked->back()->errors;
-}
-
-/// The stored plan of neighbour `id` in `received`, or nullptr.
-ReceivedPlan* FindPlan(std::vector<ReceivedPlan>* received, int id) {
-  for (ReceivedPlan& p : *received) {
-    if (p.id == id) return &p;
-  }
-  return nullptr;
-}
-
-}  // namespace
-
-void OrcaMpc::StepAgent(int i, const std::vector<State>& measured, const std::vector<Vec3>& goals,
-                        double time, const Perception* perception, OrcaMpcResult* result) {
+void OrcaMpc::StepAgent(int i, long tick, const std::vector<State>& measured,
+                        const std::vector<Vec3>& goals, double time, const Perception* perception,
+                        const PlanSource& plans, OrcaMpcResult* result) {
   const Clock::time_point start = Clock::now();
   const size_t is = static_cast<size_t>(i);
   Agent& a = *agents_[is];
@@ -313,59 +247,23 @@ void OrcaMpc::StepAgent(int i, const std::vector<State>& measured, const std::ve
   result->neighbors[is] = static_cast<int>(a.neighbors.size());
 
   // Each neighbour's predictions x_0..x_N: from its last plan message that arrived (sent at
-  // tick s, it is `tick_ − s` steps old: its state l + age is the prediction for step l),
+  // tick s, it is `tick − s` steps old: its state l + age is the prediction for step l),
   // else constant velocity from what this drone perceives. O(K N).
-  const long tick = tick_;
   const long newest_sent = tick - 1 - (perception != nullptr ? perception->delay_ticks() : 0);
   for (size_t r = 0; r < a.neighbors.size(); ++r) {
     const int j = a.neighbors[r];
     const PerceivedMotion s = seen_agent(j);
     std::vector<Vec3>& pos = a.nb_pos[r];
     std::vector<Vec3>& vel = a.nb_vel[r];
-    const ReceivedPlan* plan = nullptr;
-    if (orca.share_plans) {
-      ReceivedPlan* stored = FindPlan(&a.received, j);
-      if (newest_sent >= 0) {
-        const Shared::Broadcast& b = sh.sent[static_cast<size_t>(newest_sent) % sh.sent.size()];
-        const bool arrives = b.ok[static_cast<size_t>(j)] &&
-                             (perception == nullptr || perception->Delivered(j, i, newest_sent));
-        if (arrives) {
-          if (stored == nullptr) {
-            // Evict the stalest plan once the list holds 3K (bounded memory per drone).
-            if (a.received.size() >= static_cast<size_t>(3 * orca.max_neighbors)) {
-              stored = &*std::min_element(
-                  a.received.begin(), a.received.end(),
-                  [](const ReceivedPlan& x, const ReceivedPlan& y) { return x.sent < y.sent; });
-            } else {
-              a.received.emplace_back();
-              stored = &a.received.back();
-            }
-            stored->id = j;
-          }
-          stored->sent = newest_sent;
-          stored->pos = b.pos[static_cast<size_t>(j)];
-          stored->vel = b.vel[static_cast<size_t>(j)];
-        }
-      }
-      if (stored != nullptr && stored->id == j && tick - stored->sent <= n_h) plan = stored;
-    }
-    pos[0] = s.position;
-    vel[0] = s.velocity;
-    const long age = plan != nullptr ? tick - plan->sent : 0;
-    for (int l = 1; l <= n_h; ++l) {
-      const size_t ls = static_cast<size_t>(l);
-      if (plan != nullptr) {
-        const long idx = std::min<long>(l + age, n_h);
-        vel[ls] = plan->vel[static_cast<size_t>(idx)];
-        pos[ls] = plan->pos[static_cast<size_t>(idx)] + (l + age - idx) * dt * vel[ls];
-      } else {
-        vel[ls] = s.velocity;
-        pos[ls] = s.position + (l * dt) * s.velocity;
-      }
-    }
+    // Plans are held for 3K neighbours at most (bounded memory per drone).
+    const internal::ReceivedPlan* plan =
+        orca.share_plans ? a.received.Update(i, j, tick, newest_sent, n_h, 3 * orca.max_neighbors,
+                                             plans, perception)
+                         : nullptr;
+    internal::PredictNeighbor(s, plan, tick, n_h, dt, &pos, &vel);
     a.nb_errors[r] = nullptr;
     if (risky) {
-      PredictionErrorTracker* errors = TrackerFor(&a.tracked, j, tick, n_h, risk.samples);
+      PredictionErrorTracker* errors = a.tracked.For(j, tick, n_h, risk.samples);
       errors->Update(tick, s.position, std::span<const Vec3>(pos).subspan(1));
       a.nb_errors[r] = errors;
     }
@@ -401,8 +299,7 @@ void OrcaMpc::StepAgent(int i, const std::vector<State>& measured, const std::ve
         pos[static_cast<size_t>(l)] = s.position + (l * dt) * s.velocity;
       a.mv_errors[k] = nullptr;
       if (risky) {
-        PredictionErrorTracker* errors =
-            TrackerFor(&a.tracked, num_agents_ + m, tick, n_h, risk.samples);
+        PredictionErrorTracker* errors = a.tracked.For(num_agents_ + m, tick, n_h, risk.samples);
         errors->Update(tick, s.position, std::span<const Vec3>(pos).subspan(1));
         a.mv_errors[k] = errors;
       }
@@ -454,8 +351,13 @@ void OrcaMpc::StepAgent(int i, const std::vector<State>& measured, const std::ve
         const double dist = away.norm();
         if (dist > 1e-9) pair.combined_radius += margin(a.nb_errors[rs], l, away / dist);
       }
-      const OrcaPlaneResult orca_plane =
-          ComputeOrcaPlane(pj - a.own_pos[ls], a.own_vel[ls], vj, pair, tau_l, dt, 0.5);
+      // A silent neighbour (distributed mode) no longer reciprocates: this drone takes the whole
+      // avoidance, around a radius grown by its uncertainty.
+      const double silent =
+          perception != nullptr ? perception->silent_margin(a.neighbors[rs]) : 0.0;
+      pair.combined_radius += silent;
+      const OrcaPlaneResult orca_plane = ComputeOrcaPlane(
+          pj - a.own_pos[ls], a.own_vel[ls], vj, pair, tau_l, dt, silent > 0.0 ? 1.0 : 0.5);
       const Vec3 n = internal::TurnAboutVertical(orca_plane.plane.normal, cos_b, sin_b);
       st.C.row(r).setZero();
       st.C.row(r).segment<3>(kVx) = n.transpose();
@@ -520,14 +422,7 @@ void OrcaMpc::StepAgent(int i, const std::vector<State>& measured, const std::ve
                     a.solution.u[0].allFinite();
   const TrackingMpc& tracking = sh.tracking;
   const Input& u_max = options_.tracking.limits.input;
-  auto broadcast = [&](bool ok) {
-    sh.next_ok[is] = ok;
-    if (!ok) return;
-    for (int k = 0; k <= n_h; ++k) {
-      sh.next_pos[is][static_cast<size_t>(k)] = a.plan_x[static_cast<size_t>(k)].head<3>();
-      sh.next_vel[is][static_cast<size_t>(k)] = a.plan_x[static_cast<size_t>(k)].segment<3>(kVx);
-    }
-  };
+  auto broadcast = [&](bool ok) { sh.plans.Stage(i, ok, a.plan_x); };
   std::vector<Vec3>& predicted = result->predicted[is];
   predicted.clear();
   if (good) {
@@ -568,60 +463,105 @@ void OrcaMpc::StepAgent(int i, const std::vector<State>& measured, const std::ve
     a.have_warm = false;
     result->fallback[is] = 1;
     result->wrenches[is] = tracking.model().u_eq;
-    sh.next_ok[is] = 0;
+    sh.plans.Withdraw(i);
   }
   result->solve_times_s[is] = SecondsSince(start);
 }
 
 // --- the swarm ---------------------------------------------------------------------------------
 
-OrcaMpcResult OrcaMpc::Step(const std::vector<State>& measured, const std::vector<Vec3>& goals,
-                            double time, const Perception* perception) {
+OrcaMpcResult OrcaMpc::EmptyResult() const {
   const size_t na = static_cast<size_t>(num_agents_);
-  Shared& sh = *shared_;
   OrcaMpcResult result;
-  result.wrenches.assign(na, sh.tracking.model().u_eq);
+  result.wrenches.assign(na, shared_->tracking.model().u_eq);
   result.fallback.assign(na, 0);
   result.predicted.assign(na, {});
   result.solve_times_s.assign(na, 0.0);
   result.neighbors.assign(na, 0);
-  if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
-  bool finite = measured.size() == na && goals.size() == na;
-  for (size_t i = 0; finite && i < na; ++i) {
+  return result;
+}
+
+namespace {
+
+bool AllFinite(const std::vector<State>& measured, const std::vector<Vec3>& goals, size_t n) {
+  bool finite = measured.size() == n && goals.size() == n;
+  for (size_t i = 0; finite && i < n; ++i) {
     finite = measured[i].allFinite() && goals[i].allFinite();
   }
-  if (!finite) {  // not a state a drone can act on: hold hover thrust, count every drone
+  return finite;
+}
+
+}  // namespace
+
+OrcaMpcResult OrcaMpc::Step(const std::vector<State>& measured, const std::vector<Vec3>& goals,
+                            double time, const Perception* perception) {
+  const size_t na = static_cast<size_t>(num_agents_);
+  Shared& sh = *shared_;
+  OrcaMpcResult result = EmptyResult();
+  if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
+  if (!AllFinite(measured, goals, na)) {
+    // Not a state a drone can act on: hold hover thrust, count every drone.
     result.fallback.assign(na, 1);
     result.failures = num_agents_;
     ++tick_;
     return result;
   }
   // Plan messages stay in flight for the link delay: keep that many ticks of broadcasts.
-  const size_t ring =
-      static_cast<size_t>(perception != nullptr ? perception->delay_ticks() : 0) + 1;
-  if (sh.sent.size() != ring) sh.sent.resize(ring, sh.sent.front());
+  sh.plans.SetDelay(perception != nullptr ? perception->delay_ticks() : 0);
   std::vector<Vec3> positions(na);
   for (size_t i = 0; i < na; ++i) positions[i] = Position(measured[i]);
   sh.index.Build(positions);
   sh.pool.ForEach(num_agents_, [&](int i) {
     try {
-      StepAgent(i, measured, goals, time, perception, &result);
+      StepAgent(i, tick_, measured, goals, time, perception, sh.plans, &result);
     } catch (...) {  // only allocation failure can get here: brake this drone
       const size_t is = static_cast<size_t>(i);
       agents_[is]->plan_valid = false;
       agents_[is]->have_warm = false;
-      sh.next_ok[is] = 0;
+      sh.plans.Withdraw(i);
       result.fallback[is] = 1;
       result.wrenches[is] = sh.tracking.FallbackWrench(measured[is]);
       result.predicted[is].clear();
     }
   });
-  Shared::Broadcast& out = sh.sent[static_cast<size_t>(tick_) % sh.sent.size()];
-  std::swap(out.pos, sh.next_pos);
-  std::swap(out.vel, sh.next_vel);
-  std::swap(out.ok, sh.next_ok);
+  sh.plans.Commit(tick_);
   for (size_t i = 0; i < na; ++i) result.failures += result.fallback[i];
   ++tick_;
+  return result;
+}
+
+OrcaMpcResult OrcaMpc::StepDrone(int agent, long tick, const std::vector<State>& measured,
+                                 const std::vector<Vec3>& goals, double time,
+                                 const Perception* perception, const PlanSource& plans,
+                                 PlanView* broadcast, bool* broadcast_ok) {
+  const size_t na = static_cast<size_t>(num_agents_);
+  const size_t is = static_cast<size_t>(agent);
+  Shared& sh = *shared_;
+  OrcaMpcResult result = EmptyResult();
+  *broadcast_ok = false;
+  if (agent < 0 || agent >= num_agents_) return result;
+  if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
+  if (!AllFinite(measured, goals, na)) {
+    result.fallback[is] = 1;
+    result.failures = 1;
+    return result;
+  }
+  std::vector<Vec3> positions(na);
+  for (size_t i = 0; i < na; ++i) positions[i] = Position(measured[i]);
+  sh.index.Build(positions);
+  try {
+    StepAgent(agent, tick, measured, goals, time, perception, plans, &result);
+  } catch (...) {  // only allocation failure can get here: brake
+    agents_[is]->plan_valid = false;
+    agents_[is]->have_warm = false;
+    sh.plans.Withdraw(agent);
+    result.fallback[is] = 1;
+    result.wrenches[is] = sh.tracking.FallbackWrench(measured[is]);
+    result.predicted[is].clear();
+  }
+  *broadcast_ok = sh.plans.Staged(agent, broadcast);
+  result.failures = result.fallback[is];
+  tick_ = tick + 1;
   return result;
 }
 
@@ -659,7 +599,62 @@ class OrcaMpcSwarmController final : public SwarmController {
   std::vector<Vec3> goals_;
 };
 
+class OrcaMpcDroneController final : public DroneController {
+ public:
+  OrcaMpcDroneController(const Scenario& scenario, const OrcaMpcOptions& options, int agent)
+      : agent_(agent),
+        mpc_(scenario.vehicle, scenario.world, static_cast<int>(scenario.agents.size()), options) {}
+  std::string name() const override { return "orca-mpc"; }
+
+  void Compute(long tick, const SwarmObservation& observation, const PlanSource& plans,
+               AgentCommand* command, ControlStepStats* stats, std::vector<Vec3>* plan_pos,
+               std::vector<Vec3>* plan_vel) override {
+    const Clock::time_point start = Clock::now();
+    const size_t n = static_cast<size_t>(mpc_.num_agents());
+    const size_t is = static_cast<size_t>(agent_);
+    measured_.resize(n);
+    goals_.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+      const bool have = i < observation.agents.size();
+      measured_[i] = have ? observation.agents[i].state : State::Constant(kInf);
+      goals_[i] = have ? observation.agents[i].goal : Vec3::Zero();
+    }
+    PlanView plan;
+    bool plan_ok = false;
+    OrcaMpcResult r = mpc_.StepDrone(agent_, tick, measured_, goals_, observation.time,
+                                     &observation.perception, plans, &plan, &plan_ok);
+    command->wrench = r.wrenches[is];
+    command->fallback = r.fallback[is] != 0;
+    command->predicted_positions = std::move(r.predicted[is]);
+    stats->solve_times_s.assign(1, r.solve_times_s[is]);
+    stats->solver_failures = r.failures;
+    plan_pos->clear();
+    plan_vel->clear();
+    if (plan_ok) {
+      plan_pos->assign(plan.pos.begin(), plan.pos.end());
+      plan_vel->assign(plan.vel.begin(), plan.vel.end());
+    }
+    stats->wall_time_s = SecondsSince(start);
+  }
+
+ private:
+  int agent_;
+  OrcaMpc mpc_;
+  std::vector<State> measured_;
+  std::vector<Vec3> goals_;
+};
+
 }  // namespace
+
+std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const Scenario& scenario, int agent) {
+  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(scenario);
+  options.threads = 1;  // one drone per process
+  std::string error;
+  if (!options.IsValid(&error)) {
+    throw std::invalid_argument("controller 'orca-mpc': " + error);
+  }
+  return std::make_unique<OrcaMpcDroneController>(scenario, options, agent);
+}
 
 std::unique_ptr<SwarmController> MakeOrcaMpcController(const Scenario& scenario) {
   const OrcaMpcOptions options = OrcaMpcOptions::FromScenario(scenario);

@@ -156,7 +156,7 @@ struct Expect {
 
 RunMetrics Fly(const Scenario& s, const Expect& expect = {}) {
   SCOPED_TRACE(s.name + " (" + s.controller.type + ")");
-  const RunResult r = RunScenario(s, RunOptions{.record_trajectory = false, .progress = {}});
+  const RunResult r = RunScenario(s, RunOptions::MetricsOnly());
   const RunMetrics& m = r.metrics;
   EXPECT_EQ(m.controller, s.controller.type);
   if (expect.all_reach) {

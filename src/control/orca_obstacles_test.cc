@@ -22,7 +22,7 @@ controller:
 
 void ExpectSafeArrival(const Scenario& s) {
   SCOPED_TRACE(s.name);
-  const RunResult r = RunScenario(s, RunOptions{.record_trajectory = false, .progress = {}});
+  const RunResult r = RunScenario(s, RunOptions::MetricsOnly());
   const RunMetrics& m = r.metrics;
   EXPECT_TRUE(m.all_reached) << m.reached << " of " << m.agents;
   for (const AgentOutcome& o : m.agent_outcomes) {

@@ -273,9 +273,9 @@ TEST(OrcaRiskTest, LearntMarginsKeepMoreClearanceFromAWanderingSphere) {
   for (int seed = 1; seed <= seeds; ++seed) {
     s.simulation.seed = static_cast<std::uint64_t>(seed);
     s.controller.risk.type = RiskType::kDeterministic;
-    const RunMetrics det = RunScenario(s, {false, {}}).metrics;
+    const RunMetrics det = RunScenario(s, RunOptions::MetricsOnly()).metrics;
     s.controller.risk.type = RiskType::kDrCvar;
-    const RunMetrics dr = RunScenario(s, {false, {}}).metrics;
+    const RunMetrics dr = RunScenario(s, RunOptions::MetricsOnly()).metrics;
     ASSERT_TRUE(det.min_obstacle_clearance_m && dr.min_obstacle_clearance_m);
     std::printf("seed %d: clearance deterministic %.3f m, dr-cvar %.3f m\n", seed,
                 *det.min_obstacle_clearance_m, *dr.min_obstacle_clearance_m);
@@ -293,7 +293,7 @@ TEST(OrcaRiskTest, LostAndDelayedPlansFallBackToOlderPlansAndConstantVelocity) {
   s.simulation.communication.loss = 0.5;
   s.simulation.communication.delay = 0.2;
   s.simulation.noise = SensorNoiseSpec::Realistic();
-  const RunMetrics m = RunScenario(s, {false, {}}).metrics;
+  const RunMetrics m = RunScenario(s, RunOptions::MetricsOnly()).metrics;
   EXPECT_EQ(m.collisions, 0);
   EXPECT_TRUE(m.all_reached);
   EXPECT_EQ(m.solver_failures, 0);

@@ -1,7 +1,10 @@
 #include "swarmpc/control/perception.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
+
+#include "swarmpc/sim/disturbances.h"
 
 namespace swarmpc {
 namespace {
@@ -33,11 +36,27 @@ Perception::Perception(const ObservationNoiseSpec& noise, const CommunicationSpe
   if (delay_ticks_ < 0) delay_ticks_ = 0;
 }
 
+Perception Perception::ForScenario(const Scenario& scenario) {
+  return Perception(scenario.simulation.observation_noise, scenario.simulation.communication,
+                    scenario.controller.dt, DeriveSeed(scenario.simulation.seed, 3));
+}
+
 void Perception::BeginTick(long tick, const std::vector<PerceivedMotion>& broadcast,
                            const std::vector<PerceivedMotion>& moving_truth) {
   tick_ = tick;
   broadcast_.assign(broadcast.begin(), broadcast.end());
   moving_.assign(moving_truth.begin(), moving_truth.end());
+  silent_.assign(broadcast_.size(), 0.0);
+}
+
+void Perception::MarkSilent(int other, double margin) {
+  if (other < 0 || other >= num_agents()) return;
+  silent_[static_cast<size_t>(other)] = std::max(margin, 1e-9);
+}
+
+double Perception::silent_margin(int other) const {
+  if (other < 0 || static_cast<size_t>(other) >= silent_.size()) return 0.0;
+  return silent_[static_cast<size_t>(other)];
 }
 
 PerceivedMotion Perception::Noisy(const PerceivedMotion& truth, int observer,

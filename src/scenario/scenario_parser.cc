@@ -25,6 +25,8 @@
 #include <system_error>
 #include <utility>
 
+#include "swarmpc/common/log.h"
+
 namespace swarmpc {
 namespace {
 
@@ -168,6 +170,11 @@ class Context {
       : file_(std::move(file)), overrides_(std::move(overrides)) {}
 
   const std::string& file() const { return file_; }
+  /// Whether `key` was written (or lies under a key written) by a `--set` override.
+  bool FromOverride(const std::string& key) const {
+    return std::any_of(overrides_.begin(), overrides_.end(),
+                       [&](const AppliedOverride& o) { return IsSameOrUnder(key, o.key); });
+  }
 
   /// Throws ScenarioError at `node`'s line. Errors at or under a key written by a `--set`
   /// override name the file "--set" (line 0) and quote the override; errors about a node that
@@ -302,6 +309,20 @@ class MapReader {
       if (Find(name)) ctx.Fail(name_node, Key(name), "duplicate key");
       entries_.push_back({name, name_node, entry.second});
     }
+  }
+
+  /// Drops the file's entries not in `allowed` (those written by a `--set` override stay, for
+  /// `Allow` to reject) and returns their keys.
+  std::vector<std::string> DropFileKeysNotIn(const std::vector<std::string>& allowed) {
+    std::vector<std::string> dropped;
+    std::erase_if(entries_, [&](const Entry& entry) {
+      if (std::find(allowed.begin(), allowed.end(), entry.name) != allowed.end()) return false;
+      const std::string key = Key(entry.name);
+      if (ctx_.FromOverride(key)) return false;
+      dropped.push_back(ctx_.file() + ":" + std::to_string(LineOf(entry.name_node)) + ": " + key);
+      return true;
+    });
+    return dropped;
   }
 
   /// Rejects every key not in `allowed`; `hint` is appended to the message.
@@ -748,12 +769,12 @@ const std::vector<ControllerKey>& ControllerKeys() {
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
          s->centralized.obstacle_margin = ctx.Number(node, key, Range::kNonNegative);
        },
-       {"centralized", "centralized-joint"}},
+       {"centralized", "centralized-joint", "obca-risk"}},
       {"agent_margin",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
          s->centralized.agent_margin = ctx.Number(node, key, Range::kNonNegative);
        },
-       {"centralized", "centralized-joint"}},
+       {"centralized", "centralized-joint", "obca-risk"}},
       {"downwash",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
          MapReader m(ctx, node, key);
@@ -769,7 +790,7 @@ const std::vector<ControllerKey>& ControllerKeys() {
          m.Read("radius", &s->centralized.prism_radius, Range::kPositive);
          m.Read("half_height", &s->centralized.prism_half_height, Range::kPositive);
        },
-       {"centralized", "centralized-joint"}},
+       {"centralized", "centralized-joint", "obca-risk"}},
       {"collision_penalty",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
          MapReader m(ctx, node, key);
@@ -777,7 +798,7 @@ const std::vector<ControllerKey>& ControllerKeys() {
          m.Read("l2", &s->centralized.collision_l2, Range::kNonNegative);
          m.Read("l1", &s->centralized.collision_l1, Range::kNonNegative);
        },
-       {"centralized", "centralized-joint"}},
+       {"centralized", "centralized-joint", "obca-risk"}},
       {"threads",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
          const long long n = ctx.Integer(node, key);
@@ -827,14 +848,42 @@ const std::vector<ControllerKey>& ControllerKeys() {
          }
          m.Read("max_margin", &r.max_margin, Range::kNonNegative);
        },
-       {"orca-mpc"}},
+       {"orca-mpc", "obca-risk"}},
       // --- decentralised ORCA controllers (docs/orca.md) ---
       {"orca",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
          MapReader m(ctx, node, key);
-         m.Allow({"tau", "tau_min", "agent_margin", "z_scale", "sensing_radius", "max_neighbors",
-                  "share_plans", "penalty", "obstacle_margin", "max_obstacles", "right_hand_bias",
-                  "planner_resolution"});
+         const std::vector<std::string> all = {
+             "tau",           "tau_min",         "agent_margin",
+             "z_scale",       "sensing_radius",  "max_neighbors",
+             "share_plans",   "penalty",         "obstacle_margin",
+             "max_obstacles", "right_hand_bias", "planner_resolution"};
+         if (s->type == "obca-risk") {
+           // obca-risk uses only how far a drone senses, how many neighbours and plan sharing;
+           // the other ORCA settings would be silently ignored, so they are errors — unless the
+           // type was changed by --controller / --set: then the file's are dropped, with a
+           // warning.
+           const std::vector<std::string> used = {"sensing_radius", "max_neighbors", "share_plans"};
+           if (ctx.FromOverride("controller.type")) {
+             for (const std::string& dropped : m.DropFileKeysNotIn(used)) {
+               Log(LogLevel::kWarning, dropped +
+                                           ": not used by controller type obca-risk (set by "
+                                           "an override); ignored");
+             }
+           }
+           for (const std::string& name : all) {
+             if (std::find(used.begin(), used.end(), name) != used.end()) continue;
+             if (const YAML::Node* v = m.Find(name)) {
+               ctx.Fail(*v, m.Key(name),
+                        "an ORCA setting that controller type obca-risk does not use (it reads "
+                        "only orca.sensing_radius, orca.max_neighbors and orca.share_plans; its "
+                        "margins are controller.agent_margin and controller.obstacle_margin)");
+             }
+           }
+           m.Allow(used, " (for controller type obca-risk)");
+         } else {
+           m.Allow(all);
+         }
          OrcaSpec& o = s->orca;
          m.Read("tau", &o.tau, Range::kPositive);
          m.Read("tau_min", &o.tau_min, Range::kPositive);
@@ -886,12 +935,12 @@ const std::vector<ControllerKey>& ControllerKeys() {
          }
          m.Read("planner_resolution", &o.planner_resolution, Range::kPositive);
        },
-       {"orca-mpc", "orca"}},
+       {"orca-mpc", "orca", "obca-risk"}},
   };
   return keys;
 }
 
-ControllerSpec ParseController(const Context& ctx, const MapReader& m) {
+ControllerSpec ParseController(const Context& ctx, MapReader m) {
   ControllerSpec spec;
   if (m.Has("type")) {
     spec.type = ctx.String(m.Get("type"), m.Key("type"));
@@ -906,6 +955,14 @@ ControllerSpec ParseController(const Context& ctx, const MapReader& m) {
     if (key.types.empty() ||
         std::find(key.types.begin(), key.types.end(), spec.type) != key.types.end()) {
       allowed.emplace_back(key.name);
+    }
+  }
+  if (m.Has("type") && ctx.FromOverride(m.Key("type"))) {
+    // The type was changed by --controller / --set: the file's settings of its own type that
+    // the new one does not use are dropped, with a warning (an override's are still errors).
+    for (const std::string& dropped : m.DropFileKeysNotIn(allowed)) {
+      Log(LogLevel::kWarning, dropped + ": not used by controller type " + spec.type +
+                                  " (set by an override); ignored");
     }
   }
   m.Allow(allowed, " (for controller type " + spec.type + ")");
@@ -1347,7 +1404,7 @@ ScenarioError::ScenarioError(std::string file, int line, std::string key, const 
       key_(std::move(key)) {}
 
 std::vector<std::string> KnownControllerTypes() {
-  return {"tracking", "orca-mpc", "orca", "centralized", "centralized-joint"};
+  return {"tracking", "orca-mpc", "orca", "centralized", "centralized-joint", "obca-risk"};
 }
 
 ScenarioOverride ParseOverride(const std::string& text) {

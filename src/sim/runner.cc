@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <stdexcept>
 
 #include "swarmpc/sim/simulator.h"
 
@@ -33,7 +34,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   using Clock = std::chrono::steady_clock;
   const auto wall_start = Clock::now();
 
-  std::unique_ptr<SwarmController> controller = MakeController(scenario);
+  std::unique_ptr<SwarmController> controller =
+      options.make_controller ? options.make_controller(scenario) : MakeController(scenario);
+  if (!controller) throw std::invalid_argument("RunScenario: no controller was built");
   Simulator sim(scenario);
   const int n = sim.num_agents();
   const int steps_per_tick =
@@ -49,9 +52,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
 
   SwarmObservation observation;
   observation.agents.resize(n);
-  observation.perception =
-      Perception(scenario.simulation.observation_noise, scenario.simulation.communication,
-                 scenario.controller.dt, DeriveSeed(scenario.simulation.seed, 3));
+  observation.perception = Perception::ForScenario(scenario);
   std::vector<PerceivedMotion> broadcast(static_cast<size_t>(n)), moving_truth;
   for (int i = 0; i < n; ++i) observation.agents[i].goal = scenario.agents[i].goal;
   std::vector<AgentCommand> commands;
@@ -87,6 +88,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
       }
     }
     observation.perception.BeginTick(tick, broadcast, moving_truth);
+    if (options.before_control) options.before_control(tick, observation.time, moving_truth);
     ControlStepStats stats;
     const auto tick_start = Clock::now();
     controller->Compute(observation, &commands, &stats);

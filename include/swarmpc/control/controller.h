@@ -7,6 +7,7 @@
 
 #include "swarmpc/common/types.h"
 #include "swarmpc/control/perception.h"
+#include "swarmpc/control/plans.h"
 #include "swarmpc/scenario/scenario.h"
 
 namespace swarmpc {
@@ -56,6 +57,32 @@ class SwarmController {
   virtual void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
                        ControlStepStats* stats) = 0;
 };
+
+/// One drone's controller in the distributed mode (`swarmpc agent`, docs/distributed.md): it
+/// computes only its own drone's command from what that drone knows, and says which plan it
+/// broadcasts to the others.
+class DroneController {
+ public:
+  virtual ~DroneController() = default;
+  virtual std::string name() const = 0;
+  /// Control tick `tick` (0, 1, ... in step with the simulator) of the drone this controller
+  /// flies: `observation.agents[j].state` is every drone's state as this drone knows it (its
+  /// own estimate, the others' last broadcasts), `observation.perception` its sensing and radio
+  /// link, `plans` the plans that came in. Fills `command` and `stats`; `plan` receives the plan
+  /// x_0..x_N it broadcasts this tick (positions and velocities; both empty: none). Never
+  /// throws in the control loop.
+  virtual void Compute(long tick, const SwarmObservation& observation, const PlanSource& plans,
+                       AgentCommand* command, ControlStepStats* stats, std::vector<Vec3>* plan_pos,
+                       std::vector<Vec3>* plan_vel) = 0;
+};
+
+/// Builds the controller of drone `agent` (index into `scenario.agents`) for the distributed
+/// mode. Throws std::invalid_argument when the type cannot fly one drone per process (the
+/// centralised types solve all drones in one problem) or its options are bad.
+std::unique_ptr<DroneController> MakeDroneController(const Scenario& scenario, int agent);
+
+/// Controller types `MakeDroneController` can build.
+std::vector<std::string> DroneControllerTypes();
 
 /// Builds the controller `scenario.controller.type` for `scenario`. Throws std::invalid_argument
 /// with a user-facing message when the type is unknown, not available, or its options are bad.

@@ -9,6 +9,7 @@
 #include "swarmpc/common/types.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/perception.h"
+#include "swarmpc/control/plans.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/orca/orca.h"
 #include "swarmpc/planning/path_planner.h"
@@ -95,6 +96,20 @@ class OrcaMpc {
   OrcaMpcResult Step(const std::vector<State>& measured, const std::vector<Vec3>& goals,
                      double time, const Perception* perception = nullptr);
 
+  /// Distributed mode (`swarmpc agent`): one control step of drone `agent` alone at control
+  /// tick `tick` (0, 1, ... in step with the simulator), with the others' broadcast plans taken
+  /// from `plans` (each reaches this drone as `perception->Delivered` says). `measured` holds
+  /// every drone's state as this drone knows it — its own estimate and the others' broadcasts.
+  /// A neighbour the perception marks silent (`Perception::MarkSilent`) is avoided as an
+  /// uncooperative obstacle: the drone takes the whole avoidance on itself (responsibility 1
+  /// instead of ½) with the collision radius grown by the silent margin. Fills entry `agent` of
+  /// the result; `broadcast` receives the plan this drone broadcasts this tick (false: none).
+  /// The same arithmetic as `Step`: a lock-step distributed run flies the in-process
+  /// trajectory.
+  OrcaMpcResult StepDrone(int agent, long tick, const std::vector<State>& measured,
+                          const std::vector<Vec3>& goals, double time, const Perception* perception,
+                          const PlanSource& plans, PlanView* broadcast, bool* broadcast_ok);
+
   int num_agents() const { return num_agents_; }
   const OrcaMpcOptions& options() const { return options_; }
   /// General rows per stage of every drone's QP: K ORCA rows, the static obstacle rows, then
@@ -109,8 +124,10 @@ class OrcaMpc {
  private:
   struct Agent;
   struct Shared;
-  void StepAgent(int i, const std::vector<State>& measured, const std::vector<Vec3>& goals,
-                 double time, const Perception* perception, OrcaMpcResult* result);
+  void StepAgent(int i, long tick, const std::vector<State>& measured,
+                 const std::vector<Vec3>& goals, double time, const Perception* perception,
+                 const PlanSource& plans, OrcaMpcResult* result);
+  OrcaMpcResult EmptyResult() const;
   int static_obstacle_rows() const;
   int moving_obstacle_rows() const;
 
@@ -123,5 +140,8 @@ class OrcaMpc {
 
 /// Builds the `orca-mpc` swarm controller of `scenario`.
 std::unique_ptr<SwarmController> MakeOrcaMpcController(const Scenario& scenario);
+/// Builds drone `agent`'s `orca-mpc` controller for the distributed mode (`OrcaMpc::StepDrone`
+/// on one thread).
+std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const Scenario& scenario, int agent);
 
 }  // namespace swarmpc

@@ -29,6 +29,9 @@ class Perception {
   Perception() = default;
   Perception(const ObservationNoiseSpec& noise, const CommunicationSpec& link, double control_dt,
              std::uint64_t seed);
+  /// The perception of `scenario`'s drones: its observation noise and radio link, seeded from
+  /// `simulation.seed` (the same in the simulator and in every distributed agent).
+  static Perception ForScenario(const Scenario& scenario);
 
   /// Starts control tick `tick` (0, 1, 2, ...): the drones' broadcast states and the moving
   /// obstacles' true motion. Reuses its storage (allocation-free after the first tick).
@@ -51,6 +54,13 @@ class Perception {
   int delay_ticks() const { return delay_ticks_; }
   bool lossy() const { return link_.loss > 0.0; }
 
+  /// Distributed mode (`swarmpc agent`): drone `other` has gone silent — its process died or its
+  /// messages stopped — so it is perceived at its last known state, no longer cooperates, and is
+  /// `margin` [m] > 0 more uncertain (growing with its silence). Cleared by `BeginTick`.
+  void MarkSilent(int other, double margin);
+  /// 0 for a drone that cooperates; else its uncertainty margin [m] (`MarkSilent`).
+  double silent_margin(int other) const;
+
  private:
   PerceivedMotion Noisy(const PerceivedMotion& truth, int observer, std::uint64_t thing) const;
 
@@ -60,6 +70,7 @@ class Perception {
   std::uint64_t seed_ = 0;
   long tick_ = 0;
   std::vector<PerceivedMotion> broadcast_, moving_;
+  std::vector<double> silent_;
 };
 
 }  // namespace swarmpc

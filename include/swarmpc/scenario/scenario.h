@@ -195,7 +195,7 @@ struct RiskSpec {
 /// Controller settings shared by the controller types.
 struct ControllerSpec {
   /// `orca-mpc` (decentralised, the default), `orca`, `tracking`, `centralized`,
-  /// `centralized-joint`.
+  /// `centralized-joint`, `obca-risk` (decentralised polyhedral risk-aware, docs/risk.md).
   std::string type = "orca-mpc";
   double dt = 0.1;                 ///< control period [s], a multiple of the physics step
   int horizon = 20;                ///< prediction steps T ≥ 1
@@ -209,9 +209,11 @@ struct ControllerSpec {
   MpcLimits limits;
   TerminalCost terminal_cost = TerminalCost::kLqr;
   double solver_time_budget_s = 0.0;  ///< ≤ 0: none
-  CentralizedSpec centralized;        ///< types `centralized`, `centralized-joint`
-  OrcaSpec orca;                      ///< types `orca-mpc`, `orca`
-  RiskSpec risk;                      ///< types `orca-mpc` (docs/risk.md)
+  /// Types `centralized`, `centralized-joint`; `obca-risk` uses its margins, prism and penalty.
+  CentralizedSpec centralized;
+  /// Types `orca-mpc`, `orca`; `obca-risk` uses sensing_radius, max_neighbors, share_plans.
+  OrcaSpec orca;
+  RiskSpec risk;  ///< types `orca-mpc`, `obca-risk` (docs/risk.md)
   /// Worker threads of the per-drone controllers (≥ 0; 0: one per core). Results are the same
   /// for every thread count.
   int threads = 1;

@@ -32,7 +32,7 @@ struct ScenarioOverride {
 };
 
 /// Every controller `type` the scenario format accepts, in display order: "tracking",
-/// "orca-mpc", "orca", "centralized", "centralized-joint". Whether a type is implemented in this
+/// "orca-mpc", "orca", "centralized", "centralized-joint", "obca-risk". Whether a type is implemented in this
 /// build is the controller factory's business; the parser only rejects names not in this list.
 std::vector<std::string> KnownControllerTypes();
 

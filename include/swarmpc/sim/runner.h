@@ -2,6 +2,7 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -91,9 +92,22 @@ struct RunResult {
 };
 
 struct RunOptions {
+  /// Metrics only: no trajectory, no callbacks.
+  static RunOptions MetricsOnly() {
+    RunOptions o;
+    o.record_trajectory = false;
+    return o;
+  }
   bool record_trajectory = true;
   /// Called after each control tick with (simulated time, duration); may be empty.
   std::function<void(double, double)> progress;
+  /// Builds the controller instead of `MakeController` (the distributed simulator's remote
+  /// controller, docs/distributed.md); may be empty.
+  std::function<std::unique_ptr<SwarmController>(const Scenario&)> make_controller;
+  /// Called before each control tick's `Compute` with (tick, time, the moving obstacles' true
+  /// motion): the distributed simulator publishes that as the drones' sensor data. May be
+  /// empty.
+  std::function<void(long, double, const std::vector<PerceivedMotion>&)> before_control;
 };
 
 /// Runs `scenario` with the controller it names. Throws std::invalid_argument when the

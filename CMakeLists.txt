@@ -118,6 +118,24 @@ if(SWARMPC_BUILD_TESTS)
     set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 600)
   endif()
 endif()
+include(SwarmpcDds)  # swarmpc_dds (Cyclone DDS transport, not installed) and dds_test
+# The distributed mode (simulator, agent, launch: src/distributed/) on top of swarmpc_dds; only
+# the command-line tool links it.
+file(GLOB SWARMPC_DISTRIBUTED_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/distributed/*.cc)
+list(FILTER SWARMPC_DISTRIBUTED_SOURCES EXCLUDE REGEX "_test\\.cc$")
+add_library(swarmpc_distributed STATIC ${SWARMPC_DISTRIBUTED_SOURCES})
+target_include_directories(swarmpc_distributed PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(swarmpc_distributed PUBLIC swarmpc swarmpc_dds PRIVATE swarmpc_warnings)
+target_link_libraries(swarmpc_cli PRIVATE swarmpc_distributed)
+if(SWARMPC_BUILD_TESTS)
+  file(GLOB SWARMPC_DISTRIBUTED_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/distributed/*_test.cc)
+  if(SWARMPC_DISTRIBUTED_TESTS)
+    add_executable(distributed_test ${SWARMPC_DISTRIBUTED_TESTS})
+    target_link_libraries(distributed_test PRIVATE swarmpc_distributed GTest::gtest_main
+                          swarmpc_warnings)
+    gtest_discover_tests(distributed_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endif()
+endif()
 
 include(SwarmpcReport)  # report.html bundle, figures (cairo), report tests
 

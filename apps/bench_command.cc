@@ -18,6 +18,8 @@ namespace swarmpc::cli {
 
 // Defined in bench_orca_command.cc: adds `bench orca` to `bench` and returns its runner.
 CommandRunner AddBenchOrcaCommand(CLI::App* bench);
+// Defined in distributed_command.cc.
+CommandRunner AddBenchDdsCommand(CLI::App* bench);
 
 namespace {
 
@@ -226,7 +228,9 @@ const bool kRegistered = RegisterCommand(50, [](CLI::App& app) -> CommandRunner 
   qp->add_flag("-q,--quiet", args->quiet, "No progress lines on stderr");
   CommandRunner run_orca = AddBenchOrcaCommand(bench);
   CLI::App* orca = bench->get_subcommand("orca");
-  return [qp, args, orca, run_orca]() -> int {
+  CommandRunner run_dds = AddBenchDdsCommand(bench);
+  CLI::App* dds = bench->get_subcommand("dds");
+  return [qp, args, orca, run_orca, dds, run_dds]() -> int {
     if (*qp) {
       try {
         return RunBenchQp(*args);
@@ -235,7 +239,8 @@ const bool kRegistered = RegisterCommand(50, [](CLI::App& app) -> CommandRunner 
       }
     }
     if (*orca) return run_orca();
-    throw UsageError("bench: give a benchmark (qp, orca)");
+    if (*dds) return run_dds();
+    throw UsageError("bench: give a benchmark (qp, orca, dds)");
   };
 });
 

@@ -29,3 +29,14 @@ using CommandSetup = std::function<CommandRunner(CLI::App& app)>;
 bool RegisterCommand(int order, CommandSetup setup);
 
 }  // namespace swarmpc::cli
+
+namespace swarmpc {
+struct RunMetrics;
+}
+
+namespace swarmpc::cli {
+
+/// Prints the summary `swarmpc run` prints (defined in main.cc).
+void PrintRunSummary(const RunMetrics& metrics, const std::string& out_dir);
+
+}  // namespace swarmpc::cli

@@ -112,6 +112,16 @@ void PrintSummary(const swarmpc::RunMetrics& m, const std::string& out_dir) {
   row("results", out_dir + "/{metrics.json,trajectory.csv,predictions.csv,run.json}");
 }
 
+}  // namespace
+
+namespace swarmpc::cli {
+void PrintRunSummary(const RunMetrics& metrics, const std::string& out_dir) {
+  PrintSummary(metrics, out_dir);
+}
+}  // namespace swarmpc::cli
+
+namespace {
+
 int RunCommand(const std::string& scenario_arg, std::string out_dir, const std::string& controller,
                const std::optional<long long>& seed, const std::vector<std::string>& sets,
                bool quiet) {

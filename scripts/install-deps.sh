@@ -17,6 +17,7 @@ PACKAGES=(
   clang-format             # style check
   libcairo2-dev fonts-dejavu-core  # report figures (SVG, PNG) and their text
   chromium                 # headless browser for the report tests
+  cyclonedds-dev cyclonedds-tools  # distributed mode: Cyclone DDS (ddsc) and its IDL compiler idlc
 )
 # Node.js + npm bundle the report page at build time (web/). Any node ≥ 18 on PATH will do;
 # Debian's packages only when there is none (a NodeSource node already ships npm, and Debian's

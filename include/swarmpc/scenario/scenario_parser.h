@@ -32,8 +32,9 @@ struct ScenarioOverride {
 };
 
 /// Every controller `type` the scenario format accepts, in display order: "tracking",
-/// "orca-mpc", "orca", "centralized", "centralized-joint", "obca-risk". Whether a type is implemented in this
-/// build is the controller factory's business; the parser only rejects names not in this list.
+/// "orca-mpc", "orca", "centralized", "centralized-joint", "obca-risk". Whether a type is
+/// implemented in this build is the controller factory's business; the parser only rejects names
+/// not in this list.
 std::vector<std::string> KnownControllerTypes();
 
 /// Parses "key.path=value"; throws ScenarioError (file "--set") when malformed.

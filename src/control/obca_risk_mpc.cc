@@ -21,7 +21,6 @@ namespace swarmpc {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 }  // namespace
 
@@ -458,39 +457,6 @@ ObcaRiskMpcResult ObcaRiskMpc::Step(const std::vector<State>& measured,
 
 // --- swarm controller --------------------------------------------------------------------------
 
-namespace {
-
-class ObcaRiskSwarmController final : public SwarmController {
- public:
-  ObcaRiskSwarmController(const Scenario& scenario, const ObcaRiskMpcOptions& options)
-      : mpc_(scenario.vehicle, scenario.world, static_cast<int>(scenario.agents.size()), options) {}
-  std::string name() const override { return "obca-risk"; }
-
-  void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
-               ControlStepStats* stats) override {
-    const Clock::time_point start = Clock::now();
-    const size_t n = static_cast<size_t>(mpc_.num_agents());
-    commands->resize(n);
-    measured_.resize(n);
-    goals_.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-      const bool have = i < observation.agents.size();
-      measured_[i] = have ? observation.agents[i].state : State::Constant(kInf);
-      goals_[i] = have ? observation.agents[i].goal : Vec3::Zero();
-    }
-    ObcaRiskMpcResult r = mpc_.Step(measured_, goals_, observation.time, &observation.perception);
-    internal::MoveToCommands(&r, commands, stats);
-    stats->wall_time_s = SecondsSince(start);
-  }
-
- private:
-  ObcaRiskMpc mpc_;
-  std::vector<State> measured_;
-  std::vector<Vec3> goals_;
-};
-
-}  // namespace
-
 std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const Scenario& scenario) {
   if (scenario.controller.type != "obca-risk") {
     throw std::invalid_argument("MakeObcaRiskMpcController: not type obca-risk: " +
@@ -501,7 +467,8 @@ std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const Scenario& scena
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("controller 'obca-risk': " + error);
   }
-  return std::make_unique<ObcaRiskSwarmController>(scenario, options);
+  return std::make_unique<internal::PerDroneSwarmController<ObcaRiskMpc, ObcaRiskMpcOptions>>(
+      "obca-risk", scenario, options);
 }
 
 }  // namespace swarmpc

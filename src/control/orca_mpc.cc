@@ -570,35 +570,6 @@ OrcaMpcResult OrcaMpc::StepDrone(int agent, long tick, const std::vector<State>&
 
 namespace {
 
-class OrcaMpcSwarmController final : public SwarmController {
- public:
-  OrcaMpcSwarmController(const Scenario& scenario, const OrcaMpcOptions& options)
-      : mpc_(scenario.vehicle, scenario.world, static_cast<int>(scenario.agents.size()), options) {}
-  std::string name() const override { return "orca-mpc"; }
-
-  void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
-               ControlStepStats* stats) override {
-    const Clock::time_point start = Clock::now();
-    const size_t n = static_cast<size_t>(mpc_.num_agents());
-    commands->resize(n);
-    measured_.resize(n);
-    goals_.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-      const bool have = i < observation.agents.size();
-      measured_[i] = have ? observation.agents[i].state : State::Constant(kInf);
-      goals_[i] = have ? observation.agents[i].goal : Vec3::Zero();
-    }
-    OrcaMpcResult r = mpc_.Step(measured_, goals_, observation.time, &observation.perception);
-    internal::MoveToCommands(&r, commands, stats);
-    stats->wall_time_s = SecondsSince(start);
-  }
-
- private:
-  OrcaMpc mpc_;
-  std::vector<State> measured_;
-  std::vector<Vec3> goals_;
-};
-
 class OrcaMpcDroneController final : public DroneController {
  public:
   OrcaMpcDroneController(const Scenario& scenario, const OrcaMpcOptions& options, int agent)
@@ -610,15 +581,9 @@ class OrcaMpcDroneController final : public DroneController {
                AgentCommand* command, ControlStepStats* stats, std::vector<Vec3>* plan_pos,
                std::vector<Vec3>* plan_vel) override {
     const Clock::time_point start = Clock::now();
-    const size_t n = static_cast<size_t>(mpc_.num_agents());
     const size_t is = static_cast<size_t>(agent_);
-    measured_.resize(n);
-    goals_.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-      const bool have = i < observation.agents.size();
-      measured_[i] = have ? observation.agents[i].state : State::Constant(kInf);
-      goals_[i] = have ? observation.agents[i].goal : Vec3::Zero();
-    }
+    internal::MeasuredAndGoals(observation, static_cast<size_t>(mpc_.num_agents()), &measured_,
+                               &goals_);
     PlanView plan;
     bool plan_ok = false;
     OrcaMpcResult r = mpc_.StepDrone(agent_, tick, measured_, goals_, observation.time,
@@ -662,7 +627,8 @@ std::unique_ptr<SwarmController> MakeOrcaMpcController(const Scenario& scenario)
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("controller 'orca-mpc': " + error);
   }
-  return std::make_unique<OrcaMpcSwarmController>(scenario, options);
+  return std::make_unique<internal::PerDroneSwarmController<OrcaMpc, OrcaMpcOptions>>(
+      "orca-mpc", scenario, options);
 }
 
 }  // namespace swarmpc

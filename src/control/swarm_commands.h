@@ -1,10 +1,14 @@
 // The per-drone results of a swarm controller's step, handed to the world as commands.
 #pragma once
 
+#include <chrono>
+#include <limits>
+#include <string>
 #include <utility>
 #include <vector>
 
 #include "swarmpc/control/controller.h"
+#include "swarmpc/scenario/scenario.h"
 
 namespace swarmpc::internal {
 
@@ -22,5 +26,48 @@ void MoveToCommands(Result* result, std::vector<AgentCommand>* commands, Control
   stats->solve_times_s = std::move(result->solve_times_s);
   stats->solver_failures = result->failures;
 }
+
+/// The measured states and goals of `observation`'s first n drones; a drone missing from it is
+/// non-finite (so the MPC takes its documented fallback rather than invent a state).
+inline void MeasuredAndGoals(const SwarmObservation& observation, size_t n,
+                             std::vector<State>* measured, std::vector<Vec3>* goals) {
+  measured->resize(n);
+  goals->resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const bool have = i < observation.agents.size();
+    (*measured)[i] = have ? observation.agents[i].state
+                          : State::Constant(std::numeric_limits<double>::infinity());
+    (*goals)[i] = have ? observation.agents[i].goal : Vec3::Zero();
+  }
+}
+
+/// A decentralised MPC (`OrcaMpc`, `ObcaRiskMpc`: constructed from vehicle, world, drone count
+/// and options; `Step(measured, goals, time, perception)`) as a `SwarmController`.
+template <class Mpc, class Options>
+class PerDroneSwarmController final : public SwarmController {
+ public:
+  PerDroneSwarmController(std::string name, const Scenario& scenario, const Options& options)
+      : name_(std::move(name)),
+        mpc_(scenario.vehicle, scenario.world, static_cast<int>(scenario.agents.size()), options) {}
+  std::string name() const override { return name_; }
+
+  void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
+               ControlStepStats* stats) override {
+    const auto start = std::chrono::steady_clock::now();
+    const size_t n = static_cast<size_t>(mpc_.num_agents());
+    commands->resize(n);
+    MeasuredAndGoals(observation, n, &measured_, &goals_);
+    auto r = mpc_.Step(measured_, goals_, observation.time, &observation.perception);
+    MoveToCommands(&r, commands, stats);
+    stats->wall_time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+
+ private:
+  std::string name_;
+  Mpc mpc_;
+  std::vector<State> measured_;
+  std::vector<Vec3> goals_;
+};
 
 }  // namespace swarmpc::internal

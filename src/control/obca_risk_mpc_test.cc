@@ -154,7 +154,15 @@ Scenario NoisySwap() {
 }
 
 TEST(ObcaRiskMpcTest, NoisyDrCvarSwapReachesWithoutCollisions) {
-  const Scenario s = NoisySwap();
+  Scenario s = NoisySwap();
+#ifdef __SANITIZE_ADDRESS__
+  // Under AddressSanitizer the IPOPT solves are ~6x slower (229 s for the whole flight): fly
+  // the crossing itself, the first 4 s, for the memory checks; the release build flies it all.
+  constexpr bool kWholeFlight = false;
+  s.duration = 4.0;
+#else
+  constexpr bool kWholeFlight = true;
+#endif
   const RunResult run = RunScenario(s);
   const RunMetrics& m = run.metrics;
   std::printf(
@@ -165,7 +173,9 @@ TEST(ObcaRiskMpcTest, NoisyDrCvarSwapReachesWithoutCollisions) {
       m.solve_time_ms.p95, m.solve_time_ms.max);
   EXPECT_EQ(m.controller, "obca-risk");
   EXPECT_EQ(m.collisions, 0);
-  EXPECT_TRUE(m.all_reached);
+  if (kWholeFlight) {
+    EXPECT_TRUE(m.all_reached);
+  }
   ASSERT_TRUE(m.min_agent_clearance_m.has_value());
   EXPECT_GT(*m.min_agent_clearance_m, 0.0);
   for (const TrajectorySample& t : run.trajectory) ASSERT_TRUE(t.command.allFinite());

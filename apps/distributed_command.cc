@@ -387,7 +387,6 @@ const bool kLaunchRegistered = RegisterCommand(62, [](CLI::App& app) -> CommandR
     add_faults(*kills, distributed::ProcessFault::Kind::kKill, "--kill");
     add_faults(*restarts, distributed::ProcessFault::Kind::kRestart, "--restart");
     lo.dds = node.dds;
-    lo.control_dt = scenario.controller.dt;
     if (!*launch_quiet) {
       std::fprintf(stderr,
                    "swarmpc launch: %s: 1 simulator + %zu agents (%s, DDS domain %d), logs in %s\n",

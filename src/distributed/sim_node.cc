@@ -91,7 +91,6 @@ class RemoteSwarmController final : public SwarmController {
 
   /// Publishes the moving obstacles' motion for tick `tick` (before the drones' estimates).
   void PublishObstacles(long tick, double time, const std::vector<PerceivedMotion>& truth) {
-    (void)tick;
     BeginWallTick(tick);
     const dds::TimeStamp stamp = dds::TimeStamp::FromSeconds(time);
     for (size_t m = 0; m < obstacles_.size() && m < truth.size(); ++m) {

@@ -32,7 +32,6 @@ struct LaunchOptions {
   std::string log_dir;                  ///< the agents' stdout and stderr: <log_dir>/<drone>.log
   std::vector<ProcessFault> faults;
   dds::DdsConfig dds;  ///< for watching the clock (faults)
-  double control_dt = 0.1;
 };
 
 /// Starts the processes, applies the faults, waits for the simulator and then for the agents

@@ -116,9 +116,7 @@ struct ObcaRiskMpc::Agent {
   RiskObcaSolution solution;
   std::vector<int> ids, last_ids;  // keep-out identities of this and the last solved NLP
   bool have_warm = false;          // the solver holds last step's solution of `last_ids`
-  std::vector<Eigen::VectorXd> plan_x, plan_u;  // the last accepted plan
-  bool plan_valid = false;
-  int consecutive_fallbacks = 0;
+  internal::PlanMemory plan;       // the last accepted plan
   PathFollower follower;
   internal::StallYield stall_yield;
   // Scratch, reused every step.
@@ -160,8 +158,7 @@ ObcaRiskMpc::ObcaRiskMpc(const VehicleParams& vehicle, const WorldSpec& world, i
     agent->problem.qp = sh.tracking.qp();
     agent->problem.risk = options_.risk;
     agent->problem.chance_epsilon = options_.chance_epsilon;
-    agent->plan_x.assign(static_cast<size_t>(n_h) + 1, State::Zero());
-    agent->plan_u.assign(static_cast<size_t>(n_h), Input::Zero());
+    agent->plan.Reset(n_h);
     agent->pos.resize(static_cast<size_t>(n_h) + 1);
     agents_.push_back(std::move(agent));
   }
@@ -322,9 +319,9 @@ void ObcaRiskMpc::StepAgent(int i, const std::vector<State>& measured,
     sol.groups.clear();
     sol.x.assign(nh + 1, x0);
     sol.u.assign(nh, Eigen::VectorXd::Zero(kNu));
-    if (!a.plan_valid) return;
-    for (size_t k = 1; k <= nh; ++k) sol.x[k] = a.plan_x[std::min(k + 1, nh)];
-    for (size_t k = 0; k < nh; ++k) sol.u[k] = a.plan_u[std::min(k + 1, nh - 1)];
+    if (!a.plan.valid) return;
+    for (size_t k = 1; k <= nh; ++k) sol.x[k] = a.plan.x[std::min(k + 1, nh)];
+    for (size_t k = 0; k < nh; ++k) sol.u[k] = a.plan.u[std::min(k + 1, nh - 1)];
   };
   if (a.have_warm && a.ids == a.last_ids) {
     a.solver.ShiftWarmStart();
@@ -361,44 +358,16 @@ void ObcaRiskMpc::StepAgent(int i, const std::vector<State>& measured,
   }
   result->summaries[is] = std::move(summary);
 
-  const TrackingMpc& tracking = sh.tracking;
-  const Input& u_max = options_.tracking.limits.input;
-  auto broadcast = [&](bool ok) { sh.plans.Stage(i, ok, a.plan_x); };
-  std::vector<Vec3>& predicted = result->predicted[is];
-  predicted.clear();
-  if (good) {
-    a.plan_x = sol.x;
-    a.plan_u = sol.u;
-    a.plan_valid = true;
-    a.consecutive_fallbacks = 0;
-    result->wrenches[is] = tracking.model().u_eq + Input(sol.u[0]).cwiseMax(-u_max).cwiseMin(u_max);
-    for (size_t k = 1; k <= nh; ++k) predicted.push_back(a.plan_x[k].head<3>());
-    broadcast(true);
-  } else {
-    result->fallback[is] = 1;
-    ++a.consecutive_fallbacks;
-    if (a.plan_valid && a.consecutive_fallbacks < n_h) {
-      // Fly the previous plan shifted by one step: what the neighbours were told to expect.
-      for (size_t k = 0; k < nh; ++k) {
-        a.plan_x[k] = a.plan_x[k + 1];
-        if (k + 1 < nh) a.plan_u[k] = a.plan_u[k + 1];
-      }
-      a.plan_u[nh - 1].setZero();
-      result->wrenches[is] =
-          tracking.model().u_eq + Input(a.plan_u[0]).cwiseMax(-u_max).cwiseMin(u_max);
-      for (size_t k = 1; k <= nh; ++k) predicted.push_back(a.plan_x[k].head<3>());
-      broadcast(true);
-    } else {
-      a.plan_valid = false;
-      result->wrenches[is] = tracking.FallbackWrench(x0);
-      broadcast(false);
-    }
-  }
+  // The solution, or the fallback: the shifted last plan, then the brake.
+  const bool flown = a.plan.Fly(good, sol.x, sol.u, sh.tracking, options_.tracking.limits.input, x0,
+                                &result->wrenches[is], &result->predicted[is]);
+  if (!good) result->fallback[is] = 1;
+  sh.plans.Stage(i, flown, a.plan.x);
   if (!result->wrenches[is].allFinite()) {
-    a.plan_valid = false;
+    a.plan.valid = false;
     a.have_warm = false;
     result->fallback[is] = 1;
-    result->wrenches[is] = tracking.model().u_eq;
+    result->wrenches[is] = sh.tracking.model().u_eq;
     sh.plans.Withdraw(i);
   }
   result->solve_times_s[is] = SecondsSince(start);
@@ -440,7 +409,7 @@ ObcaRiskMpcResult ObcaRiskMpc::Step(const std::vector<State>& measured,
       StepAgent(i, measured, goals, time, perception, &result);
     } catch (...) {  // only allocation failure can get here: brake this drone
       const size_t is = static_cast<size_t>(i);
-      agents_[is]->plan_valid = false;
+      agents_[is]->plan.valid = false;
       agents_[is]->have_warm = false;
       sh.plans.Withdraw(i);
       result.fallback[is] = 1;

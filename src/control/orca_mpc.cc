@@ -107,9 +107,7 @@ struct OrcaMpc::Agent {
   std::unique_ptr<QpSolver> solver;
   OcpQpSolution solution;
   bool have_warm = false;
-  std::vector<Eigen::VectorXd> plan_x, plan_u;  // the last accepted plan
-  bool plan_valid = false;
-  int consecutive_fallbacks = 0;
+  internal::PlanMemory plan;  // the last accepted plan
   PathFollower follower;
   internal::StallYield stall_yield;
   // Scratch, reused every step.
@@ -158,8 +156,7 @@ OrcaMpc::OrcaMpc(const VehicleParams& vehicle, const WorldSpec& world, int num_a
     if (!agent->solver) {
       throw std::invalid_argument("orca-mpc: unknown QP solver '" + options_.tracking.solver + "'");
     }
-    agent->plan_x.assign(static_cast<size_t>(n_h) + 1, State::Zero());
-    agent->plan_u.assign(static_cast<size_t>(n_h), Input::Zero());
+    agent->plan.Reset(n_h);
     agent->own_pos.resize(static_cast<size_t>(n_h) + 1);
     agent->own_vel.resize(static_cast<size_t>(n_h) + 1);
     agent->neighbors.reserve(static_cast<size_t>(3 * k_max) + 1);
@@ -220,8 +217,8 @@ void OrcaMpc::StepAgent(int i, long tick, const std::vector<State>& measured,
   a.own_vel[0] = v0;
   for (int l = 1; l <= n_h; ++l) {
     const size_t ls = static_cast<size_t>(l);
-    if (a.plan_valid) {
-      const Eigen::VectorXd& x = a.plan_x[static_cast<size_t>(std::min(l + 1, n_h))];
+    if (a.plan.valid) {
+      const Eigen::VectorXd& x = a.plan.x[static_cast<size_t>(std::min(l + 1, n_h))];
       a.own_vel[ls] = x.segment<3>(kVx);
       a.own_pos[ls] = x.head<3>() + (l + 1 > n_h ? Vec3(dt * a.own_vel[ls]) : Vec3::Zero());
     } else {
@@ -420,49 +417,18 @@ void OrcaMpc::StepAgent(int i, long tick, const std::vector<State>& measured,
   const bool good = summary.ok() && a.solution.u.size() == static_cast<size_t>(n_h) &&
                     a.solution.x.size() == static_cast<size_t>(n_h) + 1 &&
                     a.solution.u[0].allFinite();
-  const TrackingMpc& tracking = sh.tracking;
-  const Input& u_max = options_.tracking.limits.input;
-  auto broadcast = [&](bool ok) { sh.plans.Stage(i, ok, a.plan_x); };
-  std::vector<Vec3>& predicted = result->predicted[is];
-  predicted.clear();
-  if (good) {
-    a.have_warm = true;
-    a.plan_x = a.solution.x;
-    a.plan_u = a.solution.u;
-    a.plan_valid = true;
-    a.consecutive_fallbacks = 0;
-    result->wrenches[is] =
-        tracking.model().u_eq + Input(a.solution.u[0]).cwiseMax(-u_max).cwiseMin(u_max);
-    for (int k = 1; k <= n_h; ++k) predicted.push_back(a.plan_x[static_cast<size_t>(k)].head<3>());
-    broadcast(true);
-  } else {
-    a.have_warm = false;
-    result->fallback[is] = 1;
-    ++a.consecutive_fallbacks;
-    if (a.plan_valid && a.consecutive_fallbacks < n_h) {
-      // Fly the previous plan shifted by one step: what the neighbours were told to expect.
-      for (int k = 0; k < n_h; ++k) {
-        a.plan_x[static_cast<size_t>(k)] = a.plan_x[static_cast<size_t>(k) + 1];
-        if (k + 1 < n_h) a.plan_u[static_cast<size_t>(k)] = a.plan_u[static_cast<size_t>(k) + 1];
-      }
-      a.plan_u[static_cast<size_t>(n_h) - 1].setZero();
-      result->wrenches[is] =
-          tracking.model().u_eq + Input(a.plan_u[0]).cwiseMax(-u_max).cwiseMin(u_max);
-      for (int k = 1; k <= n_h; ++k) {
-        predicted.push_back(a.plan_x[static_cast<size_t>(k)].head<3>());
-      }
-      broadcast(true);
-    } else {
-      a.plan_valid = false;
-      result->wrenches[is] = tracking.FallbackWrench(x0);
-      broadcast(false);
-    }
-  }
+  a.have_warm = good;
+  // The solution, or the fallback: the shifted last plan, then the brake.
+  const bool flown =
+      a.plan.Fly(good, a.solution.x, a.solution.u, sh.tracking, options_.tracking.limits.input, x0,
+                 &result->wrenches[is], &result->predicted[is]);
+  if (!good) result->fallback[is] = 1;
+  sh.plans.Stage(i, flown, a.plan.x);
   if (!result->wrenches[is].allFinite()) {
-    a.plan_valid = false;
+    a.plan.valid = false;
     a.have_warm = false;
     result->fallback[is] = 1;
-    result->wrenches[is] = tracking.model().u_eq;
+    result->wrenches[is] = sh.tracking.model().u_eq;
     sh.plans.Withdraw(i);
   }
   result->solve_times_s[is] = SecondsSince(start);
@@ -516,7 +482,7 @@ OrcaMpcResult OrcaMpc::Step(const std::vector<State>& measured, const std::vecto
       StepAgent(i, tick_, measured, goals, time, perception, sh.plans, &result);
     } catch (...) {  // only allocation failure can get here: brake this drone
       const size_t is = static_cast<size_t>(i);
-      agents_[is]->plan_valid = false;
+      agents_[is]->plan.valid = false;
       agents_[is]->have_warm = false;
       sh.plans.Withdraw(i);
       result.fallback[is] = 1;
@@ -552,7 +518,7 @@ OrcaMpcResult OrcaMpc::StepDrone(int agent, long tick, const std::vector<State>&
   try {
     StepAgent(agent, tick, measured, goals, time, perception, plans, &result);
   } catch (...) {  // only allocation failure can get here: brake
-    agents_[is]->plan_valid = false;
+    agents_[is]->plan.valid = false;
     agents_[is]->have_warm = false;
     sh.plans.Withdraw(agent);
     result.fallback[is] = 1;

@@ -11,6 +11,7 @@
 #include "swarmpc/common/types.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/plans.h"
+#include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/risk/prediction_errors.h"
 
 namespace swarmpc::internal {
@@ -78,6 +79,54 @@ class PlanRing final : public PlanSource {
   std::vector<Broadcast> sent_;
   std::vector<long> sent_tick_;
   Broadcast next_;
+};
+
+/// A drone's last accepted plan x_0..x_N, u_0..u_{N−1} and the fallback both decentralised MPCs
+/// fly when a solve fails.
+struct PlanMemory {
+  std::vector<Eigen::VectorXd> x, u;
+  bool valid = false;
+  int consecutive_fallbacks = 0;
+
+  void Reset(int horizon) {
+    x.assign(static_cast<size_t>(horizon) + 1, State::Zero());
+    u.assign(static_cast<size_t>(horizon), Input::Zero());
+    valid = false;
+    consecutive_fallbacks = 0;
+  }
+  /// One step's outcome. Solved: adopt (`sol_x`, `sol_u`) and fly its first input. Failed: fly
+  /// the previous plan shifted by one step (what the neighbours were told to expect) for at most
+  /// N − 1 consecutive failures, then the LQR brake to hover at `x0` (the plan is dropped). The
+  /// wrench is absolute: u_eq + the input clipped to ±`u_max`. `predicted` gets the flown plan's
+  /// x_1..x_N positions (empty on the brake). Returns whether a plan is flown (it may be
+  /// broadcast). O(N).
+  bool Fly(bool solved, const std::vector<Eigen::VectorXd>& sol_x,
+           const std::vector<Eigen::VectorXd>& sol_u, const TrackingMpc& tracking,
+           const Input& u_max, const State& x0, Input* wrench, std::vector<Vec3>* predicted) {
+    const size_t n = u.size();
+    predicted->clear();
+    if (solved) {
+      x = sol_x;
+      u = sol_u;
+      valid = true;
+      consecutive_fallbacks = 0;
+    } else {
+      ++consecutive_fallbacks;
+      if (!valid || consecutive_fallbacks >= static_cast<int>(n)) {
+        valid = false;
+        *wrench = tracking.FallbackWrench(x0);
+        return false;
+      }
+      for (size_t k = 0; k < n; ++k) {
+        x[k] = x[k + 1];
+        if (k + 1 < n) u[k] = u[k + 1];
+      }
+      u[n - 1].setZero();
+    }
+    *wrench = tracking.model().u_eq + Input(u[0]).cwiseMax(-u_max).cwiseMin(u_max);
+    for (size_t k = 1; k <= n; ++k) predicted->push_back(x[k].head<3>());
+    return true;
+  }
 };
 
 /// A plan a drone received from neighbour `id`, sent at tick `sent`.

@@ -107,7 +107,12 @@ if(SWARMPC_BUILD_TESTS)
       SWARMPC_BINARY="$<TARGET_FILE:swarmpc_cli>"
       SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     add_dependencies(cli_test swarmpc_cli)
-    gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    # Real-time runs (suites named RealTime*) race the wall clock with several processes, so
+    # they run alone: a parallel test on 2 cores would steal the agents' deadlines.
+    gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60 TEST_FILTER "-RealTime*"
+                         PROPERTIES TIMEOUT 600)
+    gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60 TEST_FILTER "RealTime*"
+                         PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)
   endif()
   # The installed package works for a consumer (skipped under sanitizers: the consumer would
   # need the sanitizer runtime flags too).

@@ -99,19 +99,29 @@ TEST(DistributedCliTest, AKilledAgentIsAvoidedAndARestartedOneRejoins) {
   EXPECT_GT(d2["silent_agents"][0]["rejoined"].get<double>(), 1.0);
 }
 
-TEST(DistributedCliTest, RealTimeModeCountsDeadlines) {
+// Real time races the wall clock: ctest runs this suite alone (RUN_SERIAL, see CMakeLists.txt).
+// How many deadlines a machine misses is its own business; what must hold on any machine is
+// that every command is on time or a counted miss, that missing ones never costs a collision,
+// and, on a build at full speed, that the swarm gets home.
+TEST(RealTimeLaunchCliTest, CountsEveryDeadlineAndStaysSafe) {
   const fs::path dir = TempDir("launch_realtime");
   const Result r = RunCli(Args({"launch hexagon-swap -q --mode realtime --set duration=12 --domain",
                                 Domain(4), "--out", dir.string()}));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json m = ReadJson(dir / "metrics.json");
   EXPECT_EQ(m["collisions"], 0) << r.output;
-  EXPECT_EQ(m["all_reached"], true) << r.output;
   const json d = ReadJson(dir / "distributed.json");
   EXPECT_EQ(d["mode"], "realtime");
   // 120 ticks at 10 Hz in real time, every command either on time or a counted miss.
   EXPECT_GE(d["wall_time_s"].get<double>(), 12.0);
-  EXPECT_EQ(d["commands"].get<long>() + d["missed_deadlines"].get<long>(), 6 * 120);
+  const long missed = d["missed_deadlines"].get<long>();
+  EXPECT_EQ(d["commands"].get<long>() + missed, 6 * 120);
+  EXPECT_EQ(r.output.find("missed by agent") != std::string::npos, missed > 0) << r.output;
+#if !defined(__SANITIZE_ADDRESS__)
+  // A sanitised agent is 5-10x slower and may miss enough deadlines to fall silent; the
+  // failsafe then holds its drone, safely, but not necessarily home in 12 s.
+  EXPECT_EQ(m["all_reached"], true) << r.output;
+#endif
 }
 
 TEST(DistributedCliTest, BadInputIsAClearErrorBeforeAnythingStarts) {

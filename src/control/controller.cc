@@ -78,7 +78,9 @@ class TrackingDroneController final : public DroneController {
 
 }  // namespace
 
-std::vector<std::string> DroneControllerTypes() { return {"orca-mpc", "tracking"}; }
+std::vector<std::string> DroneControllerTypes() {
+  return {"orca-mpc", "orca", "obca-risk", "tracking"};
+}
 
 std::unique_ptr<DroneController> MakeDroneController(const Scenario& scenario, int agent) {
   const std::string& type = scenario.controller.type;
@@ -87,6 +89,8 @@ std::unique_ptr<DroneController> MakeDroneController(const Scenario& scenario, i
                                 scenario.name + "'");
   }
   if (type == "orca-mpc") return MakeOrcaMpcDroneController(scenario, agent);
+  if (type == "orca") return MakeOrcaVelocityDroneController(scenario, agent);
+  if (type == "obca-risk") return MakeObcaRiskMpcDroneController(scenario, agent);
   if (type == "tracking") return std::make_unique<TrackingDroneController>(scenario, agent);
   std::string list;
   for (const std::string& t : DroneControllerTypes()) list += (list.empty() ? "" : ", ") + t;

@@ -172,9 +172,10 @@ const RiskObcaProblem& ObcaRiskMpc::last_problem(int agent) const {
 
 // --- one drone -----------------------------------------------------------------------------------
 
-void ObcaRiskMpc::StepAgent(int i, const std::vector<State>& measured,
+void ObcaRiskMpc::StepAgent(int i, long tick, const std::vector<State>& measured,
                             const std::vector<Vec3>& goals, double time,
-                            const Perception* perception, ObcaRiskMpcResult* result) {
+                            const Perception* perception, const PlanSource& plans,
+                            ObcaRiskMpcResult* result) {
   const Clock::time_point start = Clock::now();
   const size_t is = static_cast<size_t>(i);
   Agent& a = *agents_[is];
@@ -237,7 +238,6 @@ void ObcaRiskMpc::StepAgent(int i, const std::vector<State>& measured,
   // Each neighbour's predictions x_0..x_N: its last plan message that arrived (sent at tick s,
   // `tick − s` steps old: its state l + age is the prediction for step l), else constant
   // velocity from what this drone perceives (as orca_mpc.cc). O(K N).
-  const long tick = tick_;
   const long newest_sent = tick - 1 - (perception != nullptr ? perception->delay_ticks() : 0);
   std::vector<Vec3>& pos = a.pos;
   for (const int j : a.neighbors) {
@@ -245,7 +245,7 @@ void ObcaRiskMpc::StepAgent(int i, const std::vector<State>& measured,
     // Plans are held for 3K neighbours at most (bounded memory per drone).
     const internal::ReceivedPlan* plan =
         options_.share_plans
-            ? a.received.Update(i, j, tick, newest_sent, n_h, 3 * k_max, sh.plans, perception)
+            ? a.received.Update(i, j, tick, newest_sent, n_h, 3 * k_max, plans, perception)
             : nullptr;
     internal::PredictNeighbor(s, plan, tick, n_h, dt, &pos, nullptr);
     PredictionErrorTracker* errors = nullptr;
@@ -375,25 +375,52 @@ void ObcaRiskMpc::StepAgent(int i, const std::vector<State>& measured,
 
 // --- the swarm ---------------------------------------------------------------------------------
 
-ObcaRiskMpcResult ObcaRiskMpc::Step(const std::vector<State>& measured,
-                                    const std::vector<Vec3>& goals, double time,
-                                    const Perception* perception) {
+ObcaRiskMpcResult ObcaRiskMpc::EmptyResult() const {
   const size_t na = static_cast<size_t>(num_agents_);
-  Shared& sh = *shared_;
   ObcaRiskMpcResult result;
-  result.wrenches.assign(na, sh.tracking.model().u_eq);
+  result.wrenches.assign(na, shared_->tracking.model().u_eq);
   result.fallback.assign(na, 0);
   result.predicted.assign(na, {});
   result.solve_times_s.assign(na, 0.0);
   result.neighbors.assign(na, 0);
   result.keep_outs.assign(na, 0);
   result.summaries.assign(na, {});
-  if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
-  bool finite = measured.size() == na && goals.size() == na;
-  for (size_t i = 0; finite && i < na; ++i) {
+  return result;
+}
+
+namespace {
+
+bool AllFinite(const std::vector<State>& measured, const std::vector<Vec3>& goals, size_t n) {
+  bool finite = measured.size() == n && goals.size() == n;
+  for (size_t i = 0; finite && i < n; ++i) {
     finite = measured[i].allFinite() && goals[i].allFinite();
   }
-  if (!finite) {  // not a state a drone can act on: hold hover thrust, count every drone
+  return finite;
+}
+
+}  // namespace
+
+void ObcaRiskMpc::Brake(int i, const State& measured, ObcaRiskMpcResult* result) {
+  const size_t is = static_cast<size_t>(i);
+  Shared& sh = *shared_;
+  agents_[is]->plan.valid = false;
+  agents_[is]->have_warm = false;
+  sh.plans.Withdraw(i);
+  result->fallback[is] = 1;
+  result->wrenches[is] = sh.tracking.FallbackWrench(measured);
+  if (!result->wrenches[is].allFinite()) result->wrenches[is] = sh.tracking.model().u_eq;
+  result->predicted[is].clear();
+}
+
+ObcaRiskMpcResult ObcaRiskMpc::Step(const std::vector<State>& measured,
+                                    const std::vector<Vec3>& goals, double time,
+                                    const Perception* perception) {
+  const size_t na = static_cast<size_t>(num_agents_);
+  Shared& sh = *shared_;
+  ObcaRiskMpcResult result = EmptyResult();
+  if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
+  if (!AllFinite(measured, goals, na)) {
+    // not a state a drone can act on: hold hover thrust, count every drone
     result.fallback.assign(na, 1);
     result.failures = num_agents_;
     ++tick_;
@@ -406,21 +433,45 @@ ObcaRiskMpcResult ObcaRiskMpc::Step(const std::vector<State>& measured,
   // One drone after another: IPOPT solves are serialised process-wide anyway.
   for (int i = 0; i < num_agents_; ++i) {
     try {
-      StepAgent(i, measured, goals, time, perception, &result);
+      StepAgent(i, tick_, measured, goals, time, perception, sh.plans, &result);
     } catch (...) {  // only allocation failure can get here: brake this drone
-      const size_t is = static_cast<size_t>(i);
-      agents_[is]->plan.valid = false;
-      agents_[is]->have_warm = false;
-      sh.plans.Withdraw(i);
-      result.fallback[is] = 1;
-      result.wrenches[is] = sh.tracking.FallbackWrench(measured[is]);
-      if (!result.wrenches[is].allFinite()) result.wrenches[is] = sh.tracking.model().u_eq;
-      result.predicted[is].clear();
+      Brake(i, measured[static_cast<size_t>(i)], &result);
     }
   }
   sh.plans.Commit(tick_);
   for (size_t i = 0; i < na; ++i) result.failures += result.fallback[i];
   ++tick_;
+  return result;
+}
+
+ObcaRiskMpcResult ObcaRiskMpc::StepDrone(int agent, long tick, const std::vector<State>& measured,
+                                         const std::vector<Vec3>& goals, double time,
+                                         const Perception* perception, const PlanSource& plans,
+                                         PlanView* broadcast, bool* broadcast_ok) {
+  const size_t na = static_cast<size_t>(num_agents_);
+  const size_t is = static_cast<size_t>(agent);
+  Shared& sh = *shared_;
+  ObcaRiskMpcResult result = EmptyResult();
+  *broadcast_ok = false;
+  if (agent < 0 || agent >= num_agents_) return result;
+  if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
+  if (!AllFinite(measured, goals, na)) {  // as `Step`: hold hover thrust, counted
+    result.fallback[is] = 1;
+    result.failures = 1;
+    tick_ = tick + 1;
+    return result;
+  }
+  std::vector<Vec3> positions(na);
+  for (size_t i = 0; i < na; ++i) positions[i] = Position(measured[i]);
+  sh.index.Build(positions);
+  try {
+    StepAgent(agent, tick, measured, goals, time, perception, plans, &result);
+  } catch (...) {  // only allocation failure can get here: brake
+    Brake(agent, measured[is], &result);
+  }
+  *broadcast_ok = sh.plans.Staged(agent, broadcast);
+  result.failures = result.fallback[is];
+  tick_ = tick + 1;
   return result;
 }
 
@@ -438,6 +489,17 @@ std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const Scenario& scena
   }
   return std::make_unique<internal::PerDroneSwarmController<ObcaRiskMpc, ObcaRiskMpcOptions>>(
       "obca-risk", scenario, options);
+}
+
+std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(const Scenario& scenario,
+                                                                int agent) {
+  const ObcaRiskMpcOptions options = ObcaRiskMpcOptions::FromScenario(scenario);
+  std::string error;
+  if (!options.IsValid(&error)) {
+    throw std::invalid_argument("controller 'obca-risk': " + error);
+  }
+  return std::make_unique<internal::PerDroneDroneController<ObcaRiskMpc, ObcaRiskMpcOptions>>(
+      "obca-risk", scenario, options, agent);
 }
 
 }  // namespace swarmpc

@@ -531,51 +531,7 @@ OrcaMpcResult OrcaMpc::StepDrone(int agent, long tick, const std::vector<State>&
   return result;
 }
 
-// --- swarm controller
-// ------------------------------------------------------------------------------
-
-namespace {
-
-class OrcaMpcDroneController final : public DroneController {
- public:
-  OrcaMpcDroneController(const Scenario& scenario, const OrcaMpcOptions& options, int agent)
-      : agent_(agent),
-        mpc_(scenario.vehicle, scenario.world, static_cast<int>(scenario.agents.size()), options) {}
-  std::string name() const override { return "orca-mpc"; }
-
-  void Compute(long tick, const SwarmObservation& observation, const PlanSource& plans,
-               AgentCommand* command, ControlStepStats* stats, std::vector<Vec3>* plan_pos,
-               std::vector<Vec3>* plan_vel) override {
-    const Clock::time_point start = Clock::now();
-    const size_t is = static_cast<size_t>(agent_);
-    internal::MeasuredAndGoals(observation, static_cast<size_t>(mpc_.num_agents()), &measured_,
-                               &goals_);
-    PlanView plan;
-    bool plan_ok = false;
-    OrcaMpcResult r = mpc_.StepDrone(agent_, tick, measured_, goals_, observation.time,
-                                     &observation.perception, plans, &plan, &plan_ok);
-    command->wrench = r.wrenches[is];
-    command->fallback = r.fallback[is] != 0;
-    command->predicted_positions = std::move(r.predicted[is]);
-    stats->solve_times_s.assign(1, r.solve_times_s[is]);
-    stats->solver_failures = r.failures;
-    plan_pos->clear();
-    plan_vel->clear();
-    if (plan_ok) {
-      plan_pos->assign(plan.pos.begin(), plan.pos.end());
-      plan_vel->assign(plan.vel.begin(), plan.vel.end());
-    }
-    stats->wall_time_s = SecondsSince(start);
-  }
-
- private:
-  int agent_;
-  OrcaMpc mpc_;
-  std::vector<State> measured_;
-  std::vector<Vec3> goals_;
-};
-
-}  // namespace
+// --- controllers ---------------------------------------------------------------------------------
 
 std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const Scenario& scenario, int agent) {
   OrcaMpcOptions options = OrcaMpcOptions::FromScenario(scenario);
@@ -584,7 +540,8 @@ std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const Scenario& scen
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("controller 'orca-mpc': " + error);
   }
-  return std::make_unique<OrcaMpcDroneController>(scenario, options, agent);
+  return std::make_unique<internal::PerDroneDroneController<OrcaMpc, OrcaMpcOptions>>(
+      "orca-mpc", scenario, options, agent);
 }
 
 std::unique_ptr<SwarmController> MakeOrcaMpcController(const Scenario& scenario) {

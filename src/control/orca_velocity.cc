@@ -20,10 +20,12 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-class OrcaVelocityController final : public SwarmController {
+/// The per-drone arithmetic of `orca`, shared by the swarm controller (every drone, in
+/// parallel) and the distributed mode's one drone per process.
+class OrcaVelocityCore {
  public:
-  OrcaVelocityController(const Scenario& scenario, const OrcaMpcOptions& options)
-      : options_(options), tracking_(scenario.vehicle, options.tracking), pool_(options.threads) {
+  OrcaVelocityCore(const Scenario& scenario, const OrcaMpcOptions& options)
+      : options_(options), tracking_(scenario.vehicle, options.tracking) {
     obstacles_ = scenario.world.ObstacleShapes();
     const std::shared_ptr<const PathPlanner> planner = options.MakePathPlanner(scenario.world);
     const size_t n = scenario.agents.size();
@@ -31,44 +33,41 @@ class OrcaVelocityController final : public SwarmController {
     for (size_t i = 0; i < n; ++i) agents_.emplace_back(planner, options.SightClearance());
     max_speed_ = options.tracking.limits.velocity.minCoeff();
   }
-  std::string name() const override { return "orca"; }
+  size_t num_agents() const { return agents_.size(); }
 
-  void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
-               ControlStepStats* stats) override {
-    const Clock::time_point start = Clock::now();
+  /// Indexes the drones' positions for the neighbour queries. False when a state is missing or
+  /// non-finite: no drone can act on that, each then holds hover thrust (`Hold`). O(n log n).
+  bool Prepare(const SwarmObservation& observation) {
     const size_t n = agents_.size();
-    commands->resize(n);
-    stats->solve_times_s.assign(n, 0.0);
-    stats->solver_failures = 0;
     bool finite = observation.agents.size() == n;
     for (size_t i = 0; finite && i < n; ++i) finite = observation.agents[i].state.allFinite();
-    if (!finite) {
-      for (AgentCommand& c : *commands) {
-        c.wrench = tracking_.model().u_eq;
-        c.fallback = true;
-        c.predicted_positions.clear();
-      }
-      stats->solver_failures = static_cast<int>(n);
-      stats->wall_time_s = SecondsSince(start);
-      return;
-    }
+    if (!finite) return false;
     positions_.resize(n);
     for (size_t i = 0; i < n; ++i) positions_[i] = Position(observation.agents[i].state);
     index_.Build(positions_);
-    pool_.ForEach(static_cast<int>(n), [&](int i) {
-      const Clock::time_point t0 = Clock::now();
-      AgentCommand& command = (*commands)[static_cast<size_t>(i)];
-      try {
-        command = StepAgent(i, observation);
-      } catch (...) {  // only allocation failure can get here: brake this drone
-        command.wrench = tracking_.FallbackWrench(observation.agents[static_cast<size_t>(i)].state);
-        command.fallback = true;
-        command.predicted_positions.clear();
-      }
-      stats->solve_times_s[static_cast<size_t>(i)] = SecondsSince(t0);
-    });
-    for (const AgentCommand& c : *commands) stats->solver_failures += c.fallback ? 1 : 0;
-    stats->wall_time_s = SecondsSince(start);
+    return true;
+  }
+
+  /// Hover thrust, counted as a fallback.
+  AgentCommand Hold() const {
+    AgentCommand c;
+    c.wrench = tracking_.model().u_eq;
+    c.fallback = true;
+    return c;
+  }
+
+  /// Drone i's command after a successful `Prepare`. Reads only drone i's own scratch, so
+  /// different drones may step in parallel. Never throws.
+  AgentCommand Step(int i, const SwarmObservation& observation) {
+    try {
+      return StepAgent(i, observation);
+    } catch (...) {  // only allocation failure can get here: brake this drone
+      AgentCommand c;
+      c.wrench = tracking_.FallbackWrench(observation.agents[static_cast<size_t>(i)].state);
+      if (!c.wrench.allFinite()) c.wrench = tracking_.model().u_eq;
+      c.fallback = true;
+      return c;
+    }
   }
 
  private:
@@ -151,12 +150,67 @@ class OrcaVelocityController final : public SwarmController {
 
   OrcaMpcOptions options_;
   TrackingMpc tracking_;  // the model, the LQR gain and the brake
-  AgentPool pool_;
   NeighborIndex index_;
   std::vector<Polytope> obstacles_;
   std::vector<Agent> agents_;
   std::vector<Vec3> positions_;
   double max_speed_ = 1.0;
+};
+
+class OrcaVelocityController final : public SwarmController {
+ public:
+  OrcaVelocityController(const Scenario& scenario, const OrcaMpcOptions& options)
+      : core_(scenario, options), pool_(options.threads) {}
+  std::string name() const override { return "orca"; }
+
+  void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
+               ControlStepStats* stats) override {
+    const Clock::time_point start = Clock::now();
+    const size_t n = core_.num_agents();
+    commands->resize(n);
+    stats->solve_times_s.assign(n, 0.0);
+    stats->solver_failures = 0;
+    if (!core_.Prepare(observation)) {
+      commands->assign(n, core_.Hold());
+    } else {
+      pool_.ForEach(static_cast<int>(n), [&](int i) {
+        const Clock::time_point t0 = Clock::now();
+        (*commands)[static_cast<size_t>(i)] = core_.Step(i, observation);
+        stats->solve_times_s[static_cast<size_t>(i)] = SecondsSince(t0);
+      });
+    }
+    for (const AgentCommand& c : *commands) stats->solver_failures += c.fallback ? 1 : 0;
+    stats->wall_time_s = SecondsSince(start);
+  }
+
+ private:
+  OrcaVelocityCore core_;
+  AgentPool pool_;
+};
+
+/// One drone of `orca` in the distributed mode: the others' states are their broadcasts as
+/// this drone received them; ORCA shares no plans.
+class OrcaVelocityDroneController final : public DroneController {
+ public:
+  OrcaVelocityDroneController(const Scenario& scenario, const OrcaMpcOptions& options, int agent)
+      : agent_(agent), core_(scenario, options) {}
+  std::string name() const override { return "orca"; }
+
+  void Compute(long /*tick*/, const SwarmObservation& observation, const PlanSource& /*plans*/,
+               AgentCommand* command, ControlStepStats* stats, std::vector<Vec3>* plan_pos,
+               std::vector<Vec3>* plan_vel) override {
+    const Clock::time_point start = Clock::now();
+    *command = core_.Prepare(observation) ? core_.Step(agent_, observation) : core_.Hold();
+    stats->solve_times_s.assign(1, SecondsSince(start));
+    stats->solver_failures = command->fallback ? 1 : 0;
+    plan_pos->clear();
+    plan_vel->clear();
+    stats->wall_time_s = SecondsSince(start);
+  }
+
+ private:
+  int agent_;
+  OrcaVelocityCore core_;
 };
 
 }  // namespace
@@ -166,6 +220,15 @@ std::unique_ptr<SwarmController> MakeOrcaVelocityController(const Scenario& scen
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument("controller 'orca': " + error);
   return std::make_unique<OrcaVelocityController>(scenario, options);
+}
+
+std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(const Scenario& scenario,
+                                                                 int agent) {
+  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(scenario);
+  options.threads = 1;  // one drone per process
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument("controller 'orca': " + error);
+  return std::make_unique<OrcaVelocityDroneController>(scenario, options, agent);
 }
 
 }  // namespace swarmpc

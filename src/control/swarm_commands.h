@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "swarmpc/control/controller.h"
+#include "swarmpc/control/plans.h"
 #include "swarmpc/scenario/scenario.h"
 
 namespace swarmpc::internal {
@@ -65,6 +66,52 @@ class PerDroneSwarmController final : public SwarmController {
 
  private:
   std::string name_;
+  Mpc mpc_;
+  std::vector<State> measured_;
+  std::vector<Vec3> goals_;
+};
+
+/// Drone `agent` of a decentralised MPC (`OrcaMpc`, `ObcaRiskMpc`: also
+/// `StepDrone(agent, tick, measured, goals, time, perception, plans, &broadcast, &ok)`) as a
+/// `DroneController` for the distributed mode: the same arithmetic as its `Step` for that drone.
+template <class Mpc, class Options>
+class PerDroneDroneController final : public DroneController {
+ public:
+  PerDroneDroneController(std::string name, const Scenario& scenario, const Options& options,
+                          int agent)
+      : name_(std::move(name)),
+        agent_(agent),
+        mpc_(scenario.vehicle, scenario.world, static_cast<int>(scenario.agents.size()), options) {}
+  std::string name() const override { return name_; }
+
+  void Compute(long tick, const SwarmObservation& observation, const PlanSource& plans,
+               AgentCommand* command, ControlStepStats* stats, std::vector<Vec3>* plan_pos,
+               std::vector<Vec3>* plan_vel) override {
+    const auto start = std::chrono::steady_clock::now();
+    const size_t is = static_cast<size_t>(agent_);
+    MeasuredAndGoals(observation, static_cast<size_t>(mpc_.num_agents()), &measured_, &goals_);
+    PlanView plan;
+    bool plan_ok = false;
+    auto r = mpc_.StepDrone(agent_, tick, measured_, goals_, observation.time,
+                            &observation.perception, plans, &plan, &plan_ok);
+    command->wrench = r.wrenches[is];
+    command->fallback = r.fallback[is] != 0;
+    command->predicted_positions = std::move(r.predicted[is]);
+    stats->solve_times_s.assign(1, r.solve_times_s[is]);
+    stats->solver_failures = r.failures;
+    plan_pos->clear();
+    plan_vel->clear();
+    if (plan_ok) {
+      plan_pos->assign(plan.pos.begin(), plan.pos.end());
+      plan_vel->assign(plan.vel.begin(), plan.vel.end());
+    }
+    stats->wall_time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+
+ private:
+  std::string name_;
+  int agent_;
   Mpc mpc_;
   std::vector<State> measured_;
   std::vector<Vec3> goals_;

@@ -115,6 +115,49 @@ TEST(DistributedTest, LockStepMatchesWithNoiseSharedPlansLossDelayAndMovingObsta
   }
 }
 
+TEST(DistributedTest, LockStepFliesOrcaAndObcaRiskAsInProcess) {
+  // The other per-drone controller types: pure ORCA (no plans) on the whole swap, and the
+  // polyhedral risk NLP (IPOPT in each agent, plans shared, chance constraints on learnt errors)
+  // on two of its drones for the first ticks: its solves take 0.1-2 s each.
+  struct Case {
+    const char* type;
+    size_t drones;
+    double duration;
+    int domain;
+  };
+#if defined(__SANITIZE_ADDRESS__)
+  const double nlp_seconds = 0.5;  // IPOPT under the sanitizer is ~6x slower
+#else
+  const double nlp_seconds = 1.0;
+#endif
+  for (const Case& c : {Case{"orca", 6, 0.0, 6}, Case{"obca-risk", 2, nlp_seconds, 7}}) {
+    SCOPED_TRACE(c.type);
+    Scenario s = LoadScenario("hexagon-swap");
+    s.agents.resize(c.drones);
+    s.controller.type = c.type;
+    s.controller.orca.share_plans = true;
+    s.controller.risk.type = RiskType::kChance;
+    if (c.duration > 0) s.duration = c.duration;
+    const RunResult local = RunScenario(s);
+    NodeOptions options = Loopback(c.domain);
+    // The agent threads share this process's one IPOPT lock (separate processes do not): a
+    // tick takes the sum of their solves, so the lock-step timeout must be generous.
+    if (std::string(c.type) == "obca-risk") options.peer_timeout_s = 30.0;
+    std::vector<AgentResult> agents;
+    const SimResult remote = FlyDistributed(s, options, &agents);
+    const double diff = MaxDifference(local, remote.run);
+    std::printf("%s: max |distributed − in-process| = %.3g over %d ticks\n", c.type, diff,
+                remote.run.metrics.controller_ticks);
+    EXPECT_LE(diff, 1e-9);
+    EXPECT_GT(remote.run.metrics.controller_ticks, 0);
+    EXPECT_EQ(remote.run.metrics.reached, local.metrics.reached);
+    EXPECT_EQ(remote.run.metrics.collisions, 0);
+    EXPECT_EQ(remote.stats.failsafe_ticks, 0);
+    EXPECT_TRUE(remote.stats.silent.empty());
+    for (const AgentResult& a : agents) EXPECT_EQ(a.ticks, remote.run.metrics.controller_ticks);
+  }
+}
+
 TEST(DistributedTest, BadMessagesAreRejectedCountedAndNeverFlown) {
   // A rogue participant publishes malformed and foreign messages on the drones' topics during
   // the flight: every one is dropped and counted, and the flight is the in-process one.

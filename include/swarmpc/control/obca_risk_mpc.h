@@ -135,6 +135,16 @@ class ObcaRiskMpc {
   ObcaRiskMpcResult Step(const std::vector<State>& measured, const std::vector<Vec3>& goals,
                          double time, const Perception* perception = nullptr);
 
+  /// The distributed mode's step (`swarmpc agent`): only drone `agent` at control tick `tick`,
+  /// the others' plans from `plans`. The same arithmetic as `Step` for that drone (its results
+  /// are those of `Step` at the same tick, inputs and plans). Drone `agent`'s broadcast plan
+  /// x_0..x_N goes to `*broadcast` and `*broadcast_ok` (false: it sends none; the view is valid
+  /// until the next call). Never throws.
+  ObcaRiskMpcResult StepDrone(int agent, long tick, const std::vector<State>& measured,
+                              const std::vector<Vec3>& goals, double time,
+                              const Perception* perception, const PlanSource& plans,
+                              PlanView* broadcast, bool* broadcast_ok);
+
   int num_agents() const { return num_agents_; }
   const ObcaRiskMpcOptions& options() const { return options_; }
   /// The NLP drone `agent` solved last (tests).
@@ -143,8 +153,12 @@ class ObcaRiskMpc {
  private:
   struct Agent;
   struct Shared;
-  void StepAgent(int i, const std::vector<State>& measured, const std::vector<Vec3>& goals,
-                 double time, const Perception* perception, ObcaRiskMpcResult* result);
+  void StepAgent(int i, long tick, const std::vector<State>& measured,
+                 const std::vector<Vec3>& goals, double time, const Perception* perception,
+                 const PlanSource& plans, ObcaRiskMpcResult* result);
+  ObcaRiskMpcResult EmptyResult() const;
+  /// Drone i's brake after an exception (allocation failure): drops its plan and warm start.
+  void Brake(int i, const State& measured, ObcaRiskMpcResult* result);
 
   int num_agents_ = 0;
   ObcaRiskMpcOptions options_;
@@ -155,5 +169,9 @@ class ObcaRiskMpc {
 
 /// Builds the `obca-risk` swarm controller of `scenario`.
 std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const Scenario& scenario);
+/// Builds drone `agent`'s `obca-risk` controller for the distributed mode
+/// (`ObcaRiskMpc::StepDrone`).
+std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(const Scenario& scenario,
+                                                                int agent);
 
 }  // namespace swarmpc

@@ -24,6 +24,10 @@ namespace swarmpc {
 ///     input limits.
 /// Uses the same `OrcaMpcOptions` as `orca-mpc` (its horizon and QP settings are unused).
 std::unique_ptr<SwarmController> MakeOrcaVelocityController(const Scenario& scenario);
+/// Builds drone `agent`'s `orca` controller for the distributed mode (the same per-drone steps
+/// 1-4, the others' states as this drone received their broadcasts).
+std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(const Scenario& scenario,
+                                                                 int agent);
 
 /// Seconds a drone takes to reach its target at the preferred speed when closer than
 /// v_max · kArrivalTime (slows it down on arrival).

@@ -140,7 +140,9 @@ Scenario NoisySwap() {
   for (int k = 0; k < 3; ++k) {
     const double a = 2.0 * std::numbers::pi * k / 3.0 + 0.3;
     const Vec3 p(2.0 * std::cos(a), 2.0 * std::sin(a), 3.0);
-    s.agents.push_back({"d" + std::to_string(k + 1), p, Vec3(-p.x(), -p.y(), 3.0), 0.0});
+    std::string name = "d";  // not `"d" + …`: GCC 12 warns falsely (-Wrestrict) on that
+    name += std::to_string(k + 1);
+    s.agents.push_back({name, p, Vec3(-p.x(), -p.y(), 3.0), 0.0});
   }
   s.controller.risk.type = RiskType::kDrCvar;
   s.controller.orca.share_plans = true;
@@ -156,10 +158,11 @@ Scenario NoisySwap() {
 TEST(ObcaRiskMpcTest, NoisyDrCvarSwapReachesWithoutCollisions) {
   Scenario s = NoisySwap();
 #ifdef __SANITIZE_ADDRESS__
-  // Under AddressSanitizer the IPOPT solves are ~6x slower (229 s for the whole flight): fly
-  // the crossing itself, the first 4 s, for the memory checks; the release build flies it all.
+  // Under AddressSanitizer the IPOPT solves are ~6x slower (229 s for the whole flight, 108 s
+  // for 4 s): fly the first 2 s, into the crossing, for the memory checks; the release build
+  // flies it all.
   constexpr bool kWholeFlight = false;
-  s.duration = 4.0;
+  s.duration = 2.0;
 #else
   constexpr bool kWholeFlight = true;
 #endif
@@ -312,6 +315,22 @@ TEST(ObcaRiskScenarioKeysTest, ParsesRiskOrcaSubsetAndCentralizedKeys) {
   EXPECT_EQ(MakeController(s)->name(), "obca-risk");
   const std::vector<std::string> types = AvailableControllerTypes();
   EXPECT_NE(std::find(types.begin(), types.end(), "obca-risk"), types.end());
+}
+
+TEST(ObcaRiskScenarioKeysTest, SharesPlansUnlessToldNotTo) {
+  // obca-risk's neighbour predictions come from their plans by default; an explicit
+  // `orca.share_plans: false` still turns that off; the other types keep the ORCA default.
+  EXPECT_TRUE(ParseScenario(kHead, "t.yaml").controller.orca.share_plans);
+  EXPECT_FALSE(ParseScenario(std::string(kHead) + "  orca: {share_plans: false}\n", "t.yaml")
+                   .controller.orca.share_plans);
+  const ObcaRiskMpcOptions defaults;
+  EXPECT_TRUE(defaults.share_plans);
+  const Scenario hexagon = LoadScenario("hexagon-swap");
+  EXPECT_FALSE(hexagon.controller.orca.share_plans);  // orca-mpc
+  const Scenario retyped =
+      LoadScenario("hexagon-swap", {ParseOverride("controller.type=obca-risk")});
+  EXPECT_TRUE(retyped.controller.orca.share_plans);
+  EXPECT_TRUE(ObcaRiskMpcOptions::FromScenario(retyped).share_plans);
 }
 
 TEST(ObcaRiskScenarioKeysTest, RejectsOrcaOnlyAndSqpKeys) {

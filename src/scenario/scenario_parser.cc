@@ -950,6 +950,11 @@ ControllerSpec ParseController(const Context& ctx, MapReader m) {
                "unknown controller type '" + spec.type + "'; known: " + Join(known));
     }
   }
+  // obca-risk predicts its neighbours from their shared plans unless `orca.share_plans` says
+  // otherwise (Algorithm 1's predictions from the neighbours' last solutions): at constant
+  // velocity, drones meeting head-on each plan into the gap the other is predicted to leave
+  // (hexagon-swap collides).
+  if (spec.type == "obca-risk") spec.orca.share_plans = true;
   std::vector<std::string> allowed = {"type"};
   for (const ControllerKey& key : ControllerKeys()) {
     if (key.types.empty() ||

@@ -33,8 +33,10 @@ struct ObcaRiskMpcOptions {
   double sensing_radius = 10.0;
   int max_neighbors = 10;
   /// Neighbours are predicted from the plans they broadcast (over the lossy, delayed link of
-  /// `Perception`) instead of by constant velocity.
-  bool share_plans = false;
+  /// `Perception`) instead of by constant velocity. On by default (also for scenarios of type
+  /// obca-risk): at constant velocity, drones meeting head-on each plan into the gap the other
+  /// is predicted to leave.
+  bool share_plans = true;
   /// d_min from a drone's centre to static and moving obstacles = body radius +
   /// `obstacle_margin` [m] ≥ 0; to a neighbour's `prism` = `agent_margin` [m] ≥ 0 (the
   /// centralised controller's `CentralizedSpec` values).

@@ -11,7 +11,8 @@ dir=build
 if [ "${1:-}" = "--sanitize" ]; then
   # -O1 with line tables: compiles much faster than -O2 -g and still runs the suite quickly.
   sanitize=ON; build_type=Debug; dir=build-asan; shift
-  extra=(-DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1")
+  # The Google Benchmark programs are not run under the sanitizers: not built there.
+  extra=(-DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" -DSWARMPC_BUILD_BENCHMARKS=OFF)
 fi
 dir=${1:-$dir}
 werror=OFF

@@ -48,7 +48,11 @@ TEST(RiccatiQpSolverTest, RandomProblemsMatchIpopt) {
   RiccatiQpSolver riccati;
   IpoptQpSolver ipopt;
   int iterations = 0, active = 0;
+#ifdef __SANITIZE_ADDRESS__
+  const int trials = 100;  // the memory checks; the release build compares all 300
+#else
   const int trials = 300;
+#endif
   for (int trial = 0; trial < trials; ++trial) {
     const OcpQp qp = testing::RandomOcpQp(VariedOptions(trial), rng);
     OcpQpSolution ours, ref;

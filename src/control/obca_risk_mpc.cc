@@ -388,18 +388,6 @@ ObcaRiskMpcResult ObcaRiskMpc::EmptyResult() const {
   return result;
 }
 
-namespace {
-
-bool AllFinite(const std::vector<State>& measured, const std::vector<Vec3>& goals, size_t n) {
-  bool finite = measured.size() == n && goals.size() == n;
-  for (size_t i = 0; finite && i < n; ++i) {
-    finite = measured[i].allFinite() && goals[i].allFinite();
-  }
-  return finite;
-}
-
-}  // namespace
-
 void ObcaRiskMpc::Brake(int i, const State& measured, ObcaRiskMpcResult* result) {
   const size_t is = static_cast<size_t>(i);
   Shared& sh = *shared_;
@@ -419,7 +407,7 @@ ObcaRiskMpcResult ObcaRiskMpc::Step(const std::vector<State>& measured,
   Shared& sh = *shared_;
   ObcaRiskMpcResult result = EmptyResult();
   if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
-  if (!AllFinite(measured, goals, na)) {
+  if (!internal::AllFinite(measured, goals, na)) {
     // not a state a drone can act on: hold hover thrust, count every drone
     result.fallback.assign(na, 1);
     result.failures = num_agents_;
@@ -455,7 +443,7 @@ ObcaRiskMpcResult ObcaRiskMpc::StepDrone(int agent, long tick, const std::vector
   *broadcast_ok = false;
   if (agent < 0 || agent >= num_agents_) return result;
   if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
-  if (!AllFinite(measured, goals, na)) {  // as `Step`: hold hover thrust, counted
+  if (!internal::AllFinite(measured, goals, na)) {  // as `Step`: hold hover thrust, counted
     result.fallback[is] = 1;
     result.failures = 1;
     tick_ = tick + 1;

@@ -447,25 +447,13 @@ OrcaMpcResult OrcaMpc::EmptyResult() const {
   return result;
 }
 
-namespace {
-
-bool AllFinite(const std::vector<State>& measured, const std::vector<Vec3>& goals, size_t n) {
-  bool finite = measured.size() == n && goals.size() == n;
-  for (size_t i = 0; finite && i < n; ++i) {
-    finite = measured[i].allFinite() && goals[i].allFinite();
-  }
-  return finite;
-}
-
-}  // namespace
-
 OrcaMpcResult OrcaMpc::Step(const std::vector<State>& measured, const std::vector<Vec3>& goals,
                             double time, const Perception* perception) {
   const size_t na = static_cast<size_t>(num_agents_);
   Shared& sh = *shared_;
   OrcaMpcResult result = EmptyResult();
   if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
-  if (!AllFinite(measured, goals, na)) {
+  if (!internal::AllFinite(measured, goals, na)) {
     // Not a state a drone can act on: hold hover thrust, count every drone.
     result.fallback.assign(na, 1);
     result.failures = num_agents_;
@@ -507,7 +495,7 @@ OrcaMpcResult OrcaMpc::StepDrone(int agent, long tick, const std::vector<State>&
   *broadcast_ok = false;
   if (agent < 0 || agent >= num_agents_) return result;
   if (perception != nullptr && perception->num_agents() != num_agents_) perception = nullptr;
-  if (!AllFinite(measured, goals, na)) {
+  if (!internal::AllFinite(measured, goals, na)) {
     result.fallback[is] = 1;
     result.failures = 1;
     return result;

@@ -42,6 +42,17 @@ inline void MeasuredAndGoals(const SwarmObservation& observation, size_t n,
   }
 }
 
+/// Whether the first n measured states and goals exist and are finite (a decentralised MPC acts
+/// on nothing else).
+inline bool AllFinite(const std::vector<State>& measured, const std::vector<Vec3>& goals,
+                      size_t n) {
+  bool finite = measured.size() == n && goals.size() == n;
+  for (size_t i = 0; finite && i < n; ++i) {
+    finite = measured[i].allFinite() && goals[i].allFinite();
+  }
+  return finite;
+}
+
 /// A decentralised MPC (`OrcaMpc`, `ObcaRiskMpc`: constructed from vehicle, world, drone count
 /// and options; `Step(measured, goals, time, perception)`) as a `SwarmController`.
 template <class Mpc, class Options>

@@ -359,16 +359,10 @@ void ObcaRiskMpc::StepAgent(int i, long tick, const std::vector<State>& measured
   result->summaries[is] = std::move(summary);
 
   // The solution, or the fallback: the shifted last plan, then the brake.
-  const bool flown = a.plan.Fly(good, sol.x, sol.u, sh.tracking, options_.tracking.limits.input, x0,
-                                &result->wrenches[is], &result->predicted[is]);
-  if (!good) result->fallback[is] = 1;
-  sh.plans.Stage(i, flown, a.plan.x);
-  if (!result->wrenches[is].allFinite()) {
-    a.plan.valid = false;
-    a.have_warm = false;
+  if (internal::FlyAndStage(i, good, sol.x, sol.u, sh.tracking, options_.tracking.limits.input, x0,
+                            &a.plan, &a.have_warm, &sh.plans, &result->wrenches[is],
+                            &result->predicted[is])) {
     result->fallback[is] = 1;
-    result->wrenches[is] = sh.tracking.model().u_eq;
-    sh.plans.Withdraw(i);
   }
   result->solve_times_s[is] = SecondsSince(start);
 }
@@ -390,14 +384,10 @@ ObcaRiskMpcResult ObcaRiskMpc::EmptyResult() const {
 
 void ObcaRiskMpc::Brake(int i, const State& measured, ObcaRiskMpcResult* result) {
   const size_t is = static_cast<size_t>(i);
-  Shared& sh = *shared_;
-  agents_[is]->plan.valid = false;
-  agents_[is]->have_warm = false;
-  sh.plans.Withdraw(i);
+  Agent& a = *agents_[is];
   result->fallback[is] = 1;
-  result->wrenches[is] = sh.tracking.FallbackWrench(measured);
-  if (!result->wrenches[is].allFinite()) result->wrenches[is] = sh.tracking.model().u_eq;
-  result->predicted[is].clear();
+  internal::BrakeAfterThrow(i, shared_->tracking, measured, &a.plan, &a.have_warm, &shared_->plans,
+                            &result->wrenches[is], &result->predicted[is]);
 }
 
 ObcaRiskMpcResult ObcaRiskMpc::Step(const std::vector<State>& measured,

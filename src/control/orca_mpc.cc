@@ -419,17 +419,10 @@ void OrcaMpc::StepAgent(int i, long tick, const std::vector<State>& measured,
                     a.solution.u[0].allFinite();
   a.have_warm = good;
   // The solution, or the fallback: the shifted last plan, then the brake.
-  const bool flown =
-      a.plan.Fly(good, a.solution.x, a.solution.u, sh.tracking, options_.tracking.limits.input, x0,
-                 &result->wrenches[is], &result->predicted[is]);
-  if (!good) result->fallback[is] = 1;
-  sh.plans.Stage(i, flown, a.plan.x);
-  if (!result->wrenches[is].allFinite()) {
-    a.plan.valid = false;
-    a.have_warm = false;
+  if (internal::FlyAndStage(i, good, a.solution.x, a.solution.u, sh.tracking,
+                            options_.tracking.limits.input, x0, &a.plan, &a.have_warm, &sh.plans,
+                            &result->wrenches[is], &result->predicted[is])) {
     result->fallback[is] = 1;
-    result->wrenches[is] = sh.tracking.model().u_eq;
-    sh.plans.Withdraw(i);
   }
   result->solve_times_s[is] = SecondsSince(start);
 }
@@ -445,6 +438,14 @@ OrcaMpcResult OrcaMpc::EmptyResult() const {
   result.solve_times_s.assign(na, 0.0);
   result.neighbors.assign(na, 0);
   return result;
+}
+
+void OrcaMpc::Brake(int i, const State& measured, OrcaMpcResult* result) {
+  const size_t is = static_cast<size_t>(i);
+  Agent& a = *agents_[is];
+  result->fallback[is] = 1;
+  internal::BrakeAfterThrow(i, shared_->tracking, measured, &a.plan, &a.have_warm, &shared_->plans,
+                            &result->wrenches[is], &result->predicted[is]);
 }
 
 OrcaMpcResult OrcaMpc::Step(const std::vector<State>& measured, const std::vector<Vec3>& goals,
@@ -469,13 +470,7 @@ OrcaMpcResult OrcaMpc::Step(const std::vector<State>& measured, const std::vecto
     try {
       StepAgent(i, tick_, measured, goals, time, perception, sh.plans, &result);
     } catch (...) {  // only allocation failure can get here: brake this drone
-      const size_t is = static_cast<size_t>(i);
-      agents_[is]->plan.valid = false;
-      agents_[is]->have_warm = false;
-      sh.plans.Withdraw(i);
-      result.fallback[is] = 1;
-      result.wrenches[is] = sh.tracking.FallbackWrench(measured[is]);
-      result.predicted[is].clear();
+      Brake(i, measured[static_cast<size_t>(i)], &result);
     }
   });
   sh.plans.Commit(tick_);
@@ -506,12 +501,7 @@ OrcaMpcResult OrcaMpc::StepDrone(int agent, long tick, const std::vector<State>&
   try {
     StepAgent(agent, tick, measured, goals, time, perception, plans, &result);
   } catch (...) {  // only allocation failure can get here: brake
-    agents_[is]->plan.valid = false;
-    agents_[is]->have_warm = false;
-    sh.plans.Withdraw(agent);
-    result.fallback[is] = 1;
-    result.wrenches[is] = sh.tracking.FallbackWrench(measured[is]);
-    result.predicted[is].clear();
+    Brake(agent, measured[is], &result);
   }
   *broadcast_ok = sh.plans.Staged(agent, broadcast);
   result.failures = result.fallback[is];

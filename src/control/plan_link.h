@@ -129,6 +129,38 @@ struct PlanMemory {
   }
 };
 
+/// Drone i's step outcome, the same in both decentralised MPCs: flies it (`PlanMemory::Fly`),
+/// stages the flown plan as the drone's broadcast in `ring`, and turns a non-finite wrench
+/// (never expected) into hover thrust with the plan and the warm start dropped and the broadcast
+/// withdrawn. Returns whether the drone took a fallback. O(N).
+inline bool FlyAndStage(int i, bool solved, const std::vector<Eigen::VectorXd>& sol_x,
+                        const std::vector<Eigen::VectorXd>& sol_u, const TrackingMpc& tracking,
+                        const Input& u_max, const State& x0, PlanMemory* plan, bool* have_warm,
+                        PlanRing* ring, Input* wrench, std::vector<Vec3>* predicted) {
+  const bool flown = plan->Fly(solved, sol_x, sol_u, tracking, u_max, x0, wrench, predicted);
+  ring->Stage(i, flown, plan->x);
+  if (wrench->allFinite()) return !solved;
+  plan->valid = false;
+  *have_warm = false;
+  *wrench = tracking.model().u_eq;
+  ring->Withdraw(i);
+  return true;
+}
+
+/// Drone i's brake when its step threw (only allocation failure can): the plan and the warm
+/// start are dropped, the broadcast withdrawn, and the drone flies the LQR brake to hover at
+/// `x0` (hover thrust should that be non-finite).
+inline void BrakeAfterThrow(int i, const TrackingMpc& tracking, const State& x0, PlanMemory* plan,
+                            bool* have_warm, PlanRing* ring, Input* wrench,
+                            std::vector<Vec3>* predicted) {
+  plan->valid = false;
+  *have_warm = false;
+  ring->Withdraw(i);
+  *wrench = tracking.FallbackWrench(x0);
+  if (!wrench->allFinite()) *wrench = tracking.model().u_eq;
+  predicted->clear();
+}
+
 /// A plan a drone received from neighbour `id`, sent at tick `sent`.
 struct ReceivedPlan {
   int id = -1;

@@ -128,6 +128,8 @@ class OrcaMpc {
                  const std::vector<Vec3>& goals, double time, const Perception* perception,
                  const PlanSource& plans, OrcaMpcResult* result);
   OrcaMpcResult EmptyResult() const;
+  /// Drone i's brake after an exception (allocation failure): drops its plan and warm start.
+  void Brake(int i, const State& measured, OrcaMpcResult* result);
   int static_obstacle_rows() const;
   int moving_obstacle_rows() const;
 

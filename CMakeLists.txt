@@ -129,7 +129,6 @@ include(SwarmpcDds)  # swarmpc_dds (Cyclone DDS transport, not installed) and dd
 file(GLOB SWARMPC_DISTRIBUTED_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/distributed/*.cc)
 list(FILTER SWARMPC_DISTRIBUTED_SOURCES EXCLUDE REGEX "_test\\.cc$")
 add_library(swarmpc_distributed STATIC ${SWARMPC_DISTRIBUTED_SOURCES})
-target_include_directories(swarmpc_distributed PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(swarmpc_distributed PUBLIC swarmpc swarmpc_dds PRIVATE swarmpc_warnings)
 target_link_libraries(swarmpc_cli PRIVATE swarmpc_distributed)
 if(SWARMPC_BUILD_TESTS)
@@ -144,14 +143,33 @@ endif()
 
 include(SwarmpcReport)  # report.html bundle, figures (cairo), report tests
 
+# --- benchmark harnesses ---------------------------------------------------------------------------
+# The closed-loop QP and ORCA-MPC benchmark harnesses (src/benchmarks/): the top library layer,
+# linked only by the command-line tool (`swarmpc bench`), the Google Benchmark programs and
+# their own tests; not installed.
+file(GLOB SWARMPC_HARNESS_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/benchmarks/*.cc)
+list(FILTER SWARMPC_HARNESS_SOURCES EXCLUDE REGEX "_test\\.cc$")
+add_library(swarmpc_harness STATIC ${SWARMPC_HARNESS_SOURCES})
+target_link_libraries(swarmpc_harness PUBLIC swarmpc
+                      PRIVATE nlohmann_json::nlohmann_json swarmpc_warnings)
+target_link_libraries(swarmpc_cli PRIVATE swarmpc_harness)
+if(SWARMPC_BUILD_TESTS)
+  file(GLOB SWARMPC_HARNESS_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/benchmarks/*_test.cc)
+  add_executable(benchmarks_test ${SWARMPC_HARNESS_TESTS})
+  target_link_libraries(benchmarks_test PRIVATE swarmpc_harness GTest::gtest_main yaml-cpp
+                        nlohmann_json::nlohmann_json PkgConfig::IPOPT swarmpc_warnings)
+  target_compile_definitions(benchmarks_test PRIVATE SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(benchmarks_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endif()
+
 # --- benchmarks and examples ---------------------------------------------------------------------------
 if(SWARMPC_BUILD_BENCHMARKS)
   find_package(benchmark QUIET)
   file(GLOB bench_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cc)
   if(benchmark_FOUND AND bench_sources)
     add_executable(swarmpc_benchmarks ${bench_sources})
-    target_link_libraries(swarmpc_benchmarks PRIVATE swarmpc benchmark::benchmark_main
-                          swarmpc_warnings)
+    target_link_libraries(swarmpc_benchmarks PRIVATE swarmpc swarmpc_harness
+                          benchmark::benchmark_main swarmpc_warnings)
   endif()
 endif()
 if(SWARMPC_BUILD_EXAMPLES)

@@ -117,7 +117,7 @@ TEST(BenchCliTest, OrcaWritesTheTableAndTheJson) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* text :
        {"per drone per control step", "whole step", "QP solve", "neighbour query",
-        "target (issue 5)", "Python prototype", "same-run baseline: ipopt",
+        "target: median", "Python prototype", "same-run baseline: ipopt",
         "wall time per control step", "growth", "speed-up",
         "re-fly a case: swarmpc run sphere-swap-32 --set agents.0.count=16"}) {
     EXPECT_NE(r.output.find(text), std::string::npos) << text << "\n" << r.output;
@@ -177,7 +177,7 @@ TEST(BenchCliTest, OrcaRiskCasesAreTimedAgainstTheDeterministicOne) {
       "-q --json " +
       json_path.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("risk-aware rows (issue 6)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("risk-aware rows:"), std::string::npos) << r.output;
   std::ifstream in(json_path);
   ASSERT_TRUE(in.good());
   const nlohmann::json j = nlohmann::json::parse(in);

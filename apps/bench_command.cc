@@ -1,6 +1,6 @@
 // `swarmpc bench`: the benchmark command group. `bench qp` times the structured QP solver
-// against the IPOPT reference on the closed-loop firefly tracking QP sequences (issue 3);
-// `bench orca` (bench_orca_command.cc) times the decentralised ORCA-MPC (issue 5).
+// against the IPOPT reference on the closed-loop firefly tracking QP sequences;
+// `bench orca` (bench_orca_command.cc) times the decentralised ORCA-MPC.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "cli_common.h"
-#include "swarmpc/qp/qp_benchmark.h"
+#include "swarmpc/benchmarks/qp_benchmark.h"
 
 namespace swarmpc::cli {
 

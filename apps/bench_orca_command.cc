@@ -1,6 +1,6 @@
 // `swarmpc bench orca`: the decentralised ORCA-MPC controller's per-drone step (horizon 20, 10
 // neighbours; target median ≤ 0.5 ms on one core) and the wall time of a whole control step for
-// growing swarms and thread counts (issue 5). A subcommand of `bench` (apps/bench_command.cc).
+// growing swarms and thread counts. A subcommand of `bench` (apps/bench_command.cc).
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <fstream>
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "cli_common.h"
-#include "swarmpc/control/orca_benchmark.h"
+#include "swarmpc/benchmarks/orca_benchmark.h"
 #include "swarmpc/risk/risk_measures.h"
 
 namespace swarmpc::cli {
@@ -57,7 +57,7 @@ void PrintDroneCase(const OrcaBenchmarkResult& result) {
               d.qp_iterations.p50, d.qp_iterations.p95, d.qp_iterations.max);
   const double median = d.step_ms.p50;
   std::printf(
-      "  target (issue 5): median <= %.1f ms per drone per step: %s (%.3f ms, %.2fx the "
+      "  target: median <= %.1f ms per drone per step: %s (%.3f ms, %.2fx the "
       "target)\n",
       kOrcaTargetMedianMs, median <= kOrcaTargetMedianMs ? "met" : "NOT met", median,
       median / kOrcaTargetMedianMs);
@@ -82,7 +82,7 @@ void PrintRiskCases(const OrcaBenchmarkResult& result) {
   if (result.risk_cases.empty()) return;
   const double base = result.drone_case.step_ms.p50;
   std::printf(
-      "\nrisk-aware rows (issue 6): the same per-drone case, %d samples per look-ahead step, "
+      "\nrisk-aware rows: the same per-drone case, %d samples per look-ahead step, "
       "against the deterministic one above (median %.3f ms)\n",
       RiskSpec().samples, base);
   std::printf("  %-14s %9s %9s %9s %11s %12s %8s\n", "risk", "median ms", "p95 ms", "QP ms",

@@ -23,6 +23,7 @@
 #include "swarmpc/io/run_output.h"
 #include "swarmpc/report/report.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
+#include "swarmpc/scenario/controller_factory.h"
 
 namespace swarmpc::cli {
 

@@ -22,6 +22,7 @@
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/scenario/scenario_parser.h"
 #include "swarmpc/sim/runner.h"
+#include "swarmpc/scenario/controller_factory.h"
 
 namespace swarmpc::cli {
 

@@ -23,6 +23,7 @@
 #include "swarmpc/risk/risk_measures.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/sim/monte_carlo.h"
+#include "swarmpc/scenario/controller_factory.h"
 
 namespace swarmpc::cli {
 namespace {

@@ -11,6 +11,7 @@
 #include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/sim/simulator.h"
+#include "swarmpc/scenario/controller_options.h"
 
 namespace swarmpc {
 namespace {
@@ -28,7 +29,7 @@ void RunFlights(benchmark::State& state, const Scenario& scenario, int ticks) {
   const int n = static_cast<int>(scenario.agents.size());
   std::vector<Polytope> obstacles;
   for (const ObstacleSpec& o : scenario.world.obstacles) obstacles.push_back(o.shape);
-  const CentralizedMpcOptions options = CentralizedMpcOptions::FromScenario(scenario);
+  const CentralizedMpcOptions options = CentralizedMpcOptionsFor(scenario);
   const int steps = static_cast<int>(scenario.controller.dt * scenario.simulation.rate + 0.5);
   std::vector<Vec3> goals;
   for (const AgentSpec& a : scenario.agents) goals.push_back(a.goal);

@@ -1,11 +1,11 @@
-// The ORCA-MPC control step of issue 5 as a Google Benchmark: N drones on the benchmark sphere
+// The ORCA-MPC control step as a Google Benchmark: N drones on the benchmark sphere
 // (`OrcaBenchmarkScenario`: 2 m spacing, antipodal swap, horizon 20, K = 10), flown closed loop
 // on the nonlinear plant; each benchmark iteration is one `OrcaMpc::Step` of the whole swarm
 // (manual time: the plant between steps is not timed). The flight restarts from rest every
 // `kStepsPerFlight` steps, so the sample is steps 1..29 of the first 3 s of the swap (step 0,
 // all drones cold, is flown untimed); `swarmpc bench orca` also counts step 0 in its medians.
 //   build/swarmpc_benchmarks --benchmark_filter=BM_OrcaMpcStep --benchmark_repetitions=5
-#include "swarmpc/control/orca_benchmark.h"
+#include "swarmpc/benchmarks/orca_benchmark.h"
 
 #include <benchmark/benchmark.h>
 

@@ -1,9 +1,9 @@
-// The closed-loop QP benchmark of issue 3 as Google Benchmarks: the firefly tracking QP at
+// The closed-loop QP benchmark as Google Benchmarks: the firefly tracking QP at
 // N = 20 with 4 soft moving half-planes per stage, 100 MPC steps generated once by IPOPT; each
 // benchmark iteration solves the next instance of the sequence (wrapping around).
 //   build/swarmpc_benchmarks --benchmark_filter=BM_QpSequence --benchmark_repetitions=5
 // `swarmpc bench qp` measures the same sequences (and more cases) with per-solve statistics.
-#include "swarmpc/qp/qp_benchmark.h"
+#include "swarmpc/benchmarks/qp_benchmark.h"
 
 #include <benchmark/benchmark.h>
 

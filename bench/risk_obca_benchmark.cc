@@ -44,11 +44,7 @@ class Crossing {
       st.q = -st.Q * x_ref;
     }
     problem_.risk.type = type;  // α = 0.05, θ = 0.001 (the prototype's values)
-    const CentralizedSpec spec;
-    DownwashPrism prism;
-    prism.sides = spec.prism_sides;
-    prism.radius = spec.prism_radius;
-    prism.half_height = spec.prism_half_height;
+    const DownwashPrism prism;  // the default octagon, ±1 m
     auto shape = std::make_shared<const Polytope>(prism.At(Vec3::Zero()));
     for (int j = 0; j < neighbors; ++j) {
       const double angle = 2 * std::numbers::pi * (j + 0.5) / neighbors;

@@ -6,7 +6,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "control/swarm_commands.h"
+#include "swarm_commands.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/common/timing.h"
 
@@ -17,10 +17,6 @@ using Clock = std::chrono::steady_clock;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 }  // namespace
-
-Polytope DownwashPrism::At(const Vec3& center) const {
-  return Polytope::Prism(sides, radius, half_height, center, 0.0);
-}
 
 bool CentralizedMpcOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& what) {
@@ -43,32 +39,6 @@ bool CentralizedMpcOptions::IsValid(std::string* error) const {
 std::string CentralizedMpcOptions::ResolvedQpSolver() const {
   if (qp_solver != "auto") return qp_solver;
   return MakeQpSolver("riccati") != nullptr ? "riccati" : "ipopt";
-}
-
-CentralizedMpcOptions CentralizedMpcOptions::FromScenario(const Scenario& scenario) {
-  const ControllerSpec& c = scenario.controller;
-  const CentralizedSpec& cs = c.centralized;
-  CentralizedMpcOptions o;
-  o.tracking = TrackingMpcOptions::FromScenario(scenario);
-  o.method = cs.method == "ipopt" ? CentralizedMethod::kIpopt : CentralizedMethod::kSqp;
-  o.coupling = CentralizedCoupling::kFixedPrisms;
-  if (c.type == "centralized-joint") {
-    o.coupling = CentralizedCoupling::kJoint;
-    o.method = CentralizedMethod::kIpopt;
-  }
-  o.qp_solver = c.solver;
-  o.sqp_iterations = cs.sqp_iterations;
-  o.sqp_tolerance = cs.sqp_tolerance;
-  o.obstacle_margin = cs.obstacle_margin;
-  o.agent_margin = cs.agent_margin;
-  o.prism.sides = cs.prism_sides;
-  o.prism.radius = cs.prism_radius;
-  o.prism.half_height = cs.prism_half_height;
-  o.collision_l2 = cs.collision_l2;
-  o.collision_l1 = cs.collision_l1;
-  o.time_budget_s = c.solver_time_budget_s;
-  o.ipopt.time_budget_s = c.solver_time_budget_s;
-  return o;
 }
 
 CentralizedMpc::CentralizedMpc(const VehicleParams& vehicle, const std::vector<Polytope>& obstacles,
@@ -381,8 +351,9 @@ CentralizedMpcResult CentralizedMpc::Step(const std::vector<State>& measured,
         }
       }
     }
-  } catch (...) {
-    // Only allocation failure can get here; brake every drone.
+  } catch (const std::exception& e) {
+    // Allocation failure or a violated invariant (a bug): brake every drone.
+    Log(LogLevel::kError, std::string("centralized: step failed, braking: ") + e.what());
     result.failures = 0;
     for (size_t i = 0; i < na; ++i) {
       plan_valid_[i] = 0;
@@ -408,10 +379,10 @@ namespace {
 
 class CentralizedSwarmController final : public SwarmController {
  public:
-  CentralizedSwarmController(const Scenario& scenario, const CentralizedMpcOptions& options)
-      : type_(scenario.controller.type),
-        mpc_(scenario.vehicle, scenario.world.ObstacleShapes(),
-             static_cast<int>(scenario.agents.size()), options) {}
+  CentralizedSwarmController(std::string type, const ControllerSetup& setup,
+                             const CentralizedMpcOptions& options)
+      : type_(std::move(type)),
+        mpc_(setup.vehicle, setup.world.ObstacleShapes(), setup.num_agents, options) {}
   std::string name() const override { return type_; }
 
   void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
@@ -442,12 +413,10 @@ class CentralizedSwarmController final : public SwarmController {
 
 }  // namespace
 
-std::unique_ptr<SwarmController> MakeCentralizedController(const Scenario& scenario) {
-  const std::string& type = scenario.controller.type;
-  if (type != "centralized" && type != "centralized-joint") {
-    throw std::invalid_argument("MakeCentralizedController: not a centralized type: " + type);
-  }
-  const CentralizedMpcOptions options = CentralizedMpcOptions::FromScenario(scenario);
+std::unique_ptr<SwarmController> MakeCentralizedController(const ControllerSetup& setup,
+                                                           const CentralizedMpcOptions& options) {
+  const std::string type =
+      options.coupling == CentralizedCoupling::kJoint ? "centralized-joint" : "centralized";
   std::string error;
   if (!options.IsValid(&error)) {
     throw std::invalid_argument(std::string("controller '") + type + "': " + error);
@@ -457,7 +426,7 @@ std::unique_ptr<SwarmController> MakeCentralizedController(const Scenario& scena
     throw std::invalid_argument(std::string("controller '") + type + "': unknown QP solver '" +
                                 backend + "'");
   }
-  return std::make_unique<CentralizedSwarmController>(scenario, options);
+  return std::make_unique<CentralizedSwarmController>(type, setup, options);
 }
 
 double MaxPrismPenetration(const DownwashPrism& prism, const std::vector<Vec3>& positions) {

@@ -7,15 +7,15 @@
 #include <span>
 #include <stdexcept>
 
-#include "control/orca_common.h"
-#include "control/plan_link.h"
-#include "control/swarm_commands.h"
+#include "orca_common.h"
+#include "plan_link.h"
+#include "swarm_commands.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/common/timing.h"
 #include "swarmpc/control/path_follower.h"
 #include "swarmpc/geometry/neighbor_index.h"
 #include "swarmpc/risk/prediction_errors.h"
-#include "swarmpc/sim/moving_obstacles.h"
+#include "swarmpc/geometry/world.h"
 
 namespace swarmpc {
 namespace {
@@ -51,26 +51,6 @@ bool ObcaRiskMpcOptions::IsValid(std::string* error) const {
   std::string ipopt_error;
   if (!ipopt.IsValid(&ipopt_error)) return fail("ipopt: " + ipopt_error);
   return true;
-}
-
-ObcaRiskMpcOptions ObcaRiskMpcOptions::FromScenario(const Scenario& scenario) {
-  const ControllerSpec& c = scenario.controller;
-  const CentralizedSpec& cs = c.centralized;
-  ObcaRiskMpcOptions o;
-  o.tracking = TrackingMpcOptions::FromScenario(scenario);
-  o.risk = c.risk;
-  o.sensing_radius = c.orca.sensing_radius;
-  o.max_neighbors = c.orca.max_neighbors;
-  o.share_plans = c.orca.share_plans;
-  o.obstacle_margin = cs.obstacle_margin;
-  o.agent_margin = cs.agent_margin;
-  o.prism.sides = cs.prism_sides;
-  o.prism.radius = cs.prism_radius;
-  o.prism.half_height = cs.prism_half_height;
-  o.collision_l2 = cs.collision_l2;
-  o.collision_l1 = cs.collision_l1;
-  o.ipopt.time_budget_s = c.solver_time_budget_s;
-  return o;
 }
 
 std::shared_ptr<const PathPlanner> ObcaRiskMpcOptions::MakePathPlanner(
@@ -265,7 +245,7 @@ void ObcaRiskMpc::StepAgent(int i, long tick, const std::vector<State>& measured
     for (int m = 0; m < static_cast<int>(sh.moving.size()); ++m) {
       const PerceivedMotion s = perception->MovingObstacle(i, m);
       const double dist =
-          MovingObstacleField::SignedDistance(sh.moving[static_cast<size_t>(m)], s.position, p0);
+          SignedDistance(sh.moving[static_cast<size_t>(m)], s.position, p0);
       if (!(dist < options_.sensing_radius) && std::isfinite(dist)) continue;
       for (int l = 0; l <= n_h; ++l)
         pos[static_cast<size_t>(l)] = s.position + (l * dt) * s.velocity;
@@ -455,29 +435,24 @@ ObcaRiskMpcResult ObcaRiskMpc::StepDrone(int agent, long tick, const std::vector
 
 // --- swarm controller --------------------------------------------------------------------------
 
-std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const Scenario& scenario) {
-  if (scenario.controller.type != "obca-risk") {
-    throw std::invalid_argument("MakeObcaRiskMpcController: not type obca-risk: " +
-                                scenario.controller.type);
-  }
-  const ObcaRiskMpcOptions options = ObcaRiskMpcOptions::FromScenario(scenario);
+std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const ControllerSetup& setup,
+                                                           const ObcaRiskMpcOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("controller 'obca-risk': " + error);
   }
   return std::make_unique<internal::PerDroneSwarmController<ObcaRiskMpc, ObcaRiskMpcOptions>>(
-      "obca-risk", scenario, options);
+      "obca-risk", setup, options);
 }
 
-std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(const Scenario& scenario,
-                                                                int agent) {
-  const ObcaRiskMpcOptions options = ObcaRiskMpcOptions::FromScenario(scenario);
+std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(
+    const ControllerSetup& setup, const ObcaRiskMpcOptions& options, int agent) {
   std::string error;
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("controller 'obca-risk': " + error);
   }
   return std::make_unique<internal::PerDroneDroneController<ObcaRiskMpc, ObcaRiskMpcOptions>>(
-      "obca-risk", scenario, options, agent);
+      "obca-risk", setup, options, agent);
 }
 
 }  // namespace swarmpc

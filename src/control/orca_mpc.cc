@@ -6,17 +6,17 @@
 #include <limits>
 #include <stdexcept>
 
-#include "control/orca_common.h"
-#include "control/plan_link.h"
-#include "control/swarm_commands.h"
+#include "orca_common.h"
+#include "plan_link.h"
+#include "swarm_commands.h"
 #include "swarmpc/common/timing.h"
-#include "swarmpc/control/agent_pool.h"
+#include "swarmpc/common/thread_pool.h"
 #include "swarmpc/control/path_follower.h"
 #include "swarmpc/geometry/neighbor_index.h"
 #include "swarmpc/planning/path_planner.h"
 #include "swarmpc/risk/prediction_errors.h"
 #include "swarmpc/risk/risk_measures.h"
-#include "swarmpc/sim/moving_obstacles.h"
+#include "swarmpc/geometry/world.h"
 
 namespace swarmpc {
 namespace {
@@ -60,15 +60,6 @@ bool OrcaMpcOptions::IsValid(std::string* error) const {
   return true;
 }
 
-OrcaMpcOptions OrcaMpcOptions::FromScenario(const Scenario& scenario) {
-  OrcaMpcOptions o;
-  o.tracking = TrackingMpcOptions::FromScenario(scenario);
-  o.orca = scenario.controller.orca;
-  o.risk = scenario.controller.risk;
-  o.threads = scenario.controller.threads;
-  return o;
-}
-
 std::shared_ptr<const PathPlanner> OrcaMpcOptions::MakePathPlanner(const WorldSpec& world) const {
   if (world.obstacles.empty()) return nullptr;
   PathPlannerOptions po;
@@ -91,7 +82,7 @@ struct OrcaMpc::Shared {
   Shared(const VehicleParams& vehicle, const OrcaMpcOptions& options)
       : tracking(vehicle, options.tracking), pool(options.threads) {}
   TrackingMpc tracking;  // the model, the base QP (cost, limits) and the LQR brake
-  AgentPool pool;
+  ThreadPool pool;
   NeighborIndex index;
   std::vector<Polytope> obstacles;
   std::vector<MovingObstacleSpec> moving;  // shapes only: their motion is perceived
@@ -281,7 +272,7 @@ void OrcaMpc::StepAgent(int i, long tick, const std::vector<State>& measured,
     for (int m = 0; m < static_cast<int>(sh.moving.size()); ++m) {
       const PerceivedMotion s = perception->MovingObstacle(i, m);
       const double dist =
-          MovingObstacleField::SignedDistance(sh.moving[static_cast<size_t>(m)], s.position, p0);
+          SignedDistance(sh.moving[static_cast<size_t>(m)], s.position, p0);
       if (dist < orca.sensing_radius) a.near_moving.emplace_back(dist, m);
     }
     std::sort(a.near_moving.begin(), a.near_moving.end());
@@ -511,25 +502,27 @@ OrcaMpcResult OrcaMpc::StepDrone(int agent, long tick, const std::vector<State>&
 
 // --- controllers ---------------------------------------------------------------------------------
 
-std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const Scenario& scenario, int agent) {
-  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(scenario);
+std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const ControllerSetup& setup,
+                                                            const OrcaMpcOptions& drone_options,
+                                                            int agent) {
+  OrcaMpcOptions options = drone_options;
   options.threads = 1;  // one drone per process
   std::string error;
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("controller 'orca-mpc': " + error);
   }
   return std::make_unique<internal::PerDroneDroneController<OrcaMpc, OrcaMpcOptions>>(
-      "orca-mpc", scenario, options, agent);
+      "orca-mpc", setup, options, agent);
 }
 
-std::unique_ptr<SwarmController> MakeOrcaMpcController(const Scenario& scenario) {
-  const OrcaMpcOptions options = OrcaMpcOptions::FromScenario(scenario);
+std::unique_ptr<SwarmController> MakeOrcaMpcController(const ControllerSetup& setup,
+                                                       const OrcaMpcOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("controller 'orca-mpc': " + error);
   }
   return std::make_unique<internal::PerDroneSwarmController<OrcaMpc, OrcaMpcOptions>>(
-      "orca-mpc", scenario, options);
+      "orca-mpc", setup, options);
 }
 
 }  // namespace swarmpc

@@ -6,9 +6,10 @@
 #include <stdexcept>
 #include <vector>
 
-#include "control/orca_common.h"
+#include "orca_common.h"
+#include "swarmpc/common/log.h"
 #include "swarmpc/common/timing.h"
-#include "swarmpc/control/agent_pool.h"
+#include "swarmpc/common/thread_pool.h"
 #include "swarmpc/control/path_follower.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/geometry/neighbor_index.h"
@@ -24,11 +25,11 @@ using Clock = std::chrono::steady_clock;
 /// parallel) and the distributed mode's one drone per process.
 class OrcaVelocityCore {
  public:
-  OrcaVelocityCore(const Scenario& scenario, const OrcaMpcOptions& options)
-      : options_(options), tracking_(scenario.vehicle, options.tracking) {
-    obstacles_ = scenario.world.ObstacleShapes();
-    const std::shared_ptr<const PathPlanner> planner = options.MakePathPlanner(scenario.world);
-    const size_t n = scenario.agents.size();
+  OrcaVelocityCore(const ControllerSetup& setup, const OrcaMpcOptions& options)
+      : options_(options), tracking_(setup.vehicle, options.tracking) {
+    obstacles_ = setup.world.ObstacleShapes();
+    const std::shared_ptr<const PathPlanner> planner = options.MakePathPlanner(setup.world);
+    const size_t n = static_cast<size_t>(setup.num_agents);
     agents_.reserve(n);
     for (size_t i = 0; i < n; ++i) agents_.emplace_back(planner, options.SightClearance());
     max_speed_ = options.tracking.limits.velocity.minCoeff();
@@ -61,7 +62,8 @@ class OrcaVelocityCore {
   AgentCommand Step(int i, const SwarmObservation& observation) {
     try {
       return StepAgent(i, observation);
-    } catch (...) {  // only allocation failure can get here: brake this drone
+    } catch (const std::exception& e) {  // allocation failure or a bug: brake this drone
+      Log(LogLevel::kError, std::string("orca: drone step failed, braking: ") + e.what());
       AgentCommand c;
       c.wrench = tracking_.FallbackWrench(observation.agents[static_cast<size_t>(i)].state);
       if (!c.wrench.allFinite()) c.wrench = tracking_.model().u_eq;
@@ -159,8 +161,8 @@ class OrcaVelocityCore {
 
 class OrcaVelocityController final : public SwarmController {
  public:
-  OrcaVelocityController(const Scenario& scenario, const OrcaMpcOptions& options)
-      : core_(scenario, options), pool_(options.threads) {}
+  OrcaVelocityController(const ControllerSetup& setup, const OrcaMpcOptions& options)
+      : core_(setup, options), pool_(options.threads) {}
   std::string name() const override { return "orca"; }
 
   void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
@@ -185,15 +187,16 @@ class OrcaVelocityController final : public SwarmController {
 
  private:
   OrcaVelocityCore core_;
-  AgentPool pool_;
+  ThreadPool pool_;
 };
 
 /// One drone of `orca` in the distributed mode: the others' states are their broadcasts as
 /// this drone received them; ORCA shares no plans.
 class OrcaVelocityDroneController final : public DroneController {
  public:
-  OrcaVelocityDroneController(const Scenario& scenario, const OrcaMpcOptions& options, int agent)
-      : agent_(agent), core_(scenario, options) {}
+  OrcaVelocityDroneController(const ControllerSetup& setup, const OrcaMpcOptions& options,
+                              int agent)
+      : agent_(agent), core_(setup, options) {}
   std::string name() const override { return "orca"; }
 
   void Compute(long /*tick*/, const SwarmObservation& observation, const PlanSource& /*plans*/,
@@ -215,20 +218,21 @@ class OrcaVelocityDroneController final : public DroneController {
 
 }  // namespace
 
-std::unique_ptr<SwarmController> MakeOrcaVelocityController(const Scenario& scenario) {
-  const OrcaMpcOptions options = OrcaMpcOptions::FromScenario(scenario);
+std::unique_ptr<SwarmController> MakeOrcaVelocityController(const ControllerSetup& setup,
+                                                            const OrcaMpcOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument("controller 'orca': " + error);
-  return std::make_unique<OrcaVelocityController>(scenario, options);
+  return std::make_unique<OrcaVelocityController>(setup, options);
 }
 
-std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(const Scenario& scenario,
+std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(const ControllerSetup& setup,
+                                                                 const OrcaMpcOptions& drone_options,
                                                                  int agent) {
-  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(scenario);
+  OrcaMpcOptions options = drone_options;
   options.threads = 1;  // one drone per process
   std::string error;
   if (!options.IsValid(&error)) throw std::invalid_argument("controller 'orca': " + error);
-  return std::make_unique<OrcaVelocityDroneController>(scenario, options, agent);
+  return std::make_unique<OrcaVelocityDroneController>(setup, options, agent);
 }
 
 }  // namespace swarmpc

@@ -4,23 +4,10 @@
 #include <cmath>
 #include <numbers>
 
-#include "swarmpc/sim/disturbances.h"
+#include "swarmpc/common/random.h"
 
 namespace swarmpc {
 namespace {
-
-/// SplitMix64 finaliser: a bijective mix of 64 bits.
-std::uint64_t Mix(std::uint64_t z) {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-
-/// A uniform number in (0, 1) from 64 random bits.
-double Uniform(std::uint64_t bits) {
-  return (static_cast<double>(bits >> 11) + 0.5) * (1.0 / 9007199254740992.0);
-}
 
 /// Kinds of random draws, so that the streams never overlap.
 constexpr std::uint64_t kAgentStream = 1, kObstacleStream = 2, kLinkStream = 3;
@@ -29,16 +16,11 @@ constexpr std::uint64_t kAgentStream = 1, kObstacleStream = 2, kLinkStream = 3;
 
 Perception::Perception(const ObservationNoiseSpec& noise, const CommunicationSpec& link,
                        double control_dt, std::uint64_t seed)
-    : noise_(noise), link_(link), seed_(Mix(seed ^ 0x70657263657074ULL)) {
+    : noise_(noise), link_(link), seed_(SplitMix64(seed ^ 0x70657263657074ULL)) {
   // Messages of tick t are used at t + 1 (every drone solves at once); a delay of d seconds
   // adds ceil(d / dt) ticks (a tiny tolerance keeps d = k dt at k).
   delay_ticks_ = control_dt > 0 ? static_cast<int>(std::ceil(link.delay / control_dt - 1e-9)) : 0;
   if (delay_ticks_ < 0) delay_ticks_ = 0;
-}
-
-Perception Perception::ForScenario(const Scenario& scenario) {
-  return Perception(scenario.simulation.observation_noise, scenario.simulation.communication,
-                    scenario.controller.dt, DeriveSeed(scenario.simulation.seed, 3));
 }
 
 void Perception::BeginTick(long tick, const std::vector<PerceivedMotion>& broadcast,
@@ -66,14 +48,14 @@ PerceivedMotion Perception::Noisy(const PerceivedMotion& truth, int observer,
   seen.position += noise_.bias;
   // Six normals from three Box–Muller pairs, keyed by (seed, tick, observer, thing, pair).
   const std::uint64_t key =
-      Mix(seed_ ^ Mix(static_cast<std::uint64_t>(tick_) ^
-                      Mix(static_cast<std::uint64_t>(observer) ^ Mix(thing))));
+      SplitMix64(seed_ ^ SplitMix64(static_cast<std::uint64_t>(tick_) ^
+                      SplitMix64(static_cast<std::uint64_t>(observer) ^ SplitMix64(thing))));
   double z[6];
   for (int pair = 0; pair < 3; ++pair) {
-    const std::uint64_t a = Mix(key + 2 * static_cast<std::uint64_t>(pair));
-    const std::uint64_t b = Mix(key + 2 * static_cast<std::uint64_t>(pair) + 1);
-    const double r = std::sqrt(-2.0 * std::log(Uniform(a)));
-    const double phi = 2.0 * std::numbers::pi * Uniform(b);
+    const std::uint64_t a = SplitMix64(key + 2 * static_cast<std::uint64_t>(pair));
+    const std::uint64_t b = SplitMix64(key + 2 * static_cast<std::uint64_t>(pair) + 1);
+    const double r = std::sqrt(-2.0 * std::log(OpenUnitInterval(a)));
+    const double phi = 2.0 * std::numbers::pi * OpenUnitInterval(b);
     z[2 * pair] = r * std::cos(phi);
     z[2 * pair + 1] = r * std::sin(phi);
   }
@@ -97,10 +79,10 @@ PerceivedMotion Perception::MovingObstacle(int observer, int m) const {
 bool Perception::Delivered(int sender, int receiver, long sent_tick) const {
   if (link_.loss <= 0.0) return true;
   const std::uint64_t key =
-      Mix(seed_ ^ Mix((kLinkStream << 60) ^ Mix(static_cast<std::uint64_t>(sent_tick) ^
-                                                Mix(static_cast<std::uint64_t>(sender) ^
-                                                    Mix(static_cast<std::uint64_t>(receiver))))));
-  return Uniform(key) >= link_.loss;
+      SplitMix64(seed_ ^ SplitMix64((kLinkStream << 60) ^ SplitMix64(static_cast<std::uint64_t>(sent_tick) ^
+                                                SplitMix64(static_cast<std::uint64_t>(sender) ^
+                                                    SplitMix64(static_cast<std::uint64_t>(receiver))))));
+  return OpenUnitInterval(key) >= link_.loss;
 }
 
 }  // namespace swarmpc

@@ -9,7 +9,6 @@
 
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/plans.h"
-#include "swarmpc/scenario/scenario.h"
 
 namespace swarmpc::internal {
 
@@ -58,9 +57,8 @@ inline bool AllFinite(const std::vector<State>& measured, const std::vector<Vec3
 template <class Mpc, class Options>
 class PerDroneSwarmController final : public SwarmController {
  public:
-  PerDroneSwarmController(std::string name, const Scenario& scenario, const Options& options)
-      : name_(std::move(name)),
-        mpc_(scenario.vehicle, scenario.world, static_cast<int>(scenario.agents.size()), options) {}
+  PerDroneSwarmController(std::string name, const ControllerSetup& setup, const Options& options)
+      : name_(std::move(name)), mpc_(setup.vehicle, setup.world, setup.num_agents, options) {}
   std::string name() const override { return name_; }
 
   void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
@@ -88,11 +86,11 @@ class PerDroneSwarmController final : public SwarmController {
 template <class Mpc, class Options>
 class PerDroneDroneController final : public DroneController {
  public:
-  PerDroneDroneController(std::string name, const Scenario& scenario, const Options& options,
+  PerDroneDroneController(std::string name, const ControllerSetup& setup, const Options& options,
                           int agent)
       : name_(std::move(name)),
         agent_(agent),
-        mpc_(scenario.vehicle, scenario.world, static_cast<int>(scenario.agents.size()), options) {}
+        mpc_(setup.vehicle, setup.world, setup.num_agents, options) {}
   std::string name() const override { return name_; }
 
   void Compute(long tick, const SwarmObservation& observation, const PlanSource& plans,

@@ -53,24 +53,6 @@ bool TrackingMpcOptions::IsValid(std::string* error) const {
   return solver_options.IsValid(error);
 }
 
-TrackingMpcOptions TrackingMpcOptions::FromScenario(const Scenario& scenario) {
-  const ControllerSpec& c = scenario.controller;
-  TrackingMpcOptions o;
-  o.dt = c.dt;
-  o.horizon = c.horizon;
-  o.discretization = c.discretization;
-  o.q_diag = c.q_diag;
-  o.r_diag = c.r_diag;
-  o.limits = c.limits;
-  o.terminal_cost = c.terminal_cost;
-  o.bounds_min = scenario.world.bounds_min;
-  o.bounds_max = scenario.world.bounds_max;
-  o.body_radius = scenario.vehicle.body_radius;
-  o.solver = c.solver;
-  o.solver_options.time_budget_s = c.solver_time_budget_s;
-  return o;
-}
-
 TrackingMpc::TrackingMpc(const VehicleParams& vehicle, const TrackingMpcOptions& options)
     : vehicle_(vehicle), options_(options) {
   std::string error;

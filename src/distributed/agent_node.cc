@@ -13,10 +13,12 @@
 #include <utility>
 #include <vector>
 
-#include "distributed/node_common.h"
+#include "node_common.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/distributed/node.h"
+#include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/scenario/controller_factory.h"
 
 namespace swarmpc::distributed {
 namespace {
@@ -160,7 +162,7 @@ AgentResult RunAgent(const Scenario& scenario, const std::string& name,
     count(status_out.Write(s));
   };
 
-  Perception perception = Perception::ForScenario(scenario);
+  Perception perception = PerceptionFor(scenario);
   // Held: the plans of the injected and the scenario's link delay, and the newest two.
   PlanMailbox mailbox(n, static_cast<int>(delay_ticks) + perception.delay_ticks() + 3);
   std::deque<Held> held;

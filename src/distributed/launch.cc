@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "distributed/node_common.h"
+#include "node_common.h"
 #include "swarmpc/common/log.h"
 
 extern char** environ;

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "swarmpc/common/random.h"
 #include "swarmpc/dds/messages.h"
 
 namespace swarmpc::distributed {
@@ -34,18 +35,9 @@ inline bool ParseCount(const std::string& text, long* out) {
   return true;
 }
 
-/// SplitMix64 finaliser.
-inline std::uint64_t MixBits(std::uint64_t z) {
-  z += 0x9e3779b97f4a7c15ULL;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-
 /// A uniform number in [0, 1) that is a pure function of its keys.
 inline double UniformOf(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t c) {
-  const std::uint64_t z = MixBits(seed ^ MixBits(a ^ MixBits(b ^ MixBits(c))));
-  return static_cast<double>(z >> 11) * 0x1.0p-53;
+  return UnitInterval(SplitMix64(seed ^ SplitMix64(a ^ SplitMix64(b ^ SplitMix64(c)))));
 }
 
 }  // namespace swarmpc::distributed

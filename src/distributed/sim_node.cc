@@ -14,10 +14,11 @@
 #include <utility>
 #include <vector>
 
-#include "distributed/node_common.h"
+#include "node_common.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/distributed/node.h"
+#include "swarmpc/scenario/controller_options.h"
 
 namespace swarmpc::distributed {
 namespace {
@@ -54,7 +55,7 @@ class RemoteSwarmController final : public SwarmController {
         options_(options),
         stats_(stats),
         participant_(options.dds),
-        failsafe_(scenario.vehicle, TrackingMpcOptions::FromScenario(scenario)),
+        failsafe_(scenario.vehicle, TrackingMpcOptionsFor(scenario)),
         waitset_(participant_) {
     dt_ = scenario.controller.dt;
     stats_->mode = options.mode;

@@ -2,7 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <cassert>
+#include "swarmpc/common/check.h"
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -249,7 +249,8 @@ Vec3 AnyPerpendicular(const Vec3& v) {
 OrcaPlaneResult ComputeOrcaPlane(const Vec3& relative_position, const Vec3& velocity_a,
                                  const Vec3& velocity_b, const OrcaPairShape& shape, double tau,
                                  double dt, double responsibility) {
-  assert(tau > 0.0 && dt > 0.0 && shape.z_scale > 0.0 && shape.combined_radius >= 0.0);
+  SWARMPC_CHECK(tau > 0.0 && dt > 0.0 && shape.z_scale > 0.0 && shape.combined_radius >= 0.0,
+                "ComputeOrcaPlane needs tau, dt, z_scale > 0 and a radius >= 0");
   OrcaPlaneResult result;
   const Vec3 relative_velocity = velocity_a - velocity_b;
   if (shape.z_scale == 1.0) {
@@ -281,8 +282,8 @@ OrcaVelocityResult SolveOrcaVelocity(const std::vector<OrcaPlane>& planes, const
 
 OrcaVelocityResult SolveOrcaVelocity(const std::vector<OrcaPlane>& planes, const Vec3& preferred,
                                      double max_speed, std::vector<OrcaPlane>* scratch) {
-  assert(scratch != nullptr);
-  assert(max_speed > 0.0);
+  SWARMPC_CHECK(scratch != nullptr, "SolveOrcaVelocity needs scratch storage");
+  SWARMPC_CHECK(max_speed > 0.0, "SolveOrcaVelocity needs max_speed > 0");
   const double radius = std::max(0.0, max_speed);
   OrcaVelocityResult result;
   const std::size_t fail =

@@ -16,7 +16,7 @@
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/vehicle.h"
 #include "swarmpc/qp/ipopt_qp_solver.h"
-#include "swarmpc/qp/qp_benchmark.h"
+#include "swarmpc/qp/ocp_qp_dump.h"
 
 // Counting malloc calls (this test binary only).
 #include "../common/malloc_counter_test_util.h"

@@ -13,7 +13,7 @@
 #include <limits>
 #include <stdexcept>
 
-#include "report/palette.h"
+#include "palette.h"
 
 namespace swarmpc {
 namespace {

@@ -8,8 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "report/palette.h"
-#include "report/report_assets.h"
+#include "palette.h"
+#include "report_assets.h"
 
 namespace swarmpc {
 namespace {

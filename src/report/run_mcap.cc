@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "report/palette.h"
+#include "palette.h"
 #include "swarmpc/io/mcap_writer.h"
 
 namespace swarmpc {

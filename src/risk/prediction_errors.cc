@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/common/log.h"
 
 namespace swarmpc {
@@ -38,10 +39,8 @@ PredictionErrorTracker::PredictionErrorTracker(int horizon, int capacity)
 
 void PredictionErrorTracker::Update(long tick, const Vec3& observed,
                                     std::span<const Vec3> predicted) {
-  if (predicted.size() != static_cast<std::size_t>(horizon_)) {
-    Log(LogLevel::kError, "PredictionErrorTracker::Update: predicted.size() != horizon");
-    std::abort();
-  }
+  SWARMPC_CHECK(predicted.size() == static_cast<std::size_t>(horizon_),
+                "PredictionErrorTracker::Update: one prediction per look-ahead step");
   if (last_tick_ != kNoTick && tick <= last_tick_) Reset();
   const int h = horizon_;
   if (observed.allFinite()) {

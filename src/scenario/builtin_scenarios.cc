@@ -7,7 +7,7 @@
 #include <array>
 #include <string_view>
 
-#include "scenario/embedded_scenarios.h"
+#include "embedded_scenarios.h"
 
 namespace swarmpc {
 namespace {

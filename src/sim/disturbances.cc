@@ -4,13 +4,6 @@
 
 namespace swarmpc {
 
-std::uint64_t DeriveSeed(std::uint64_t seed, std::uint64_t stream) {
-  std::uint64_t z = seed + 0x9e3779b97f4a7c15ULL * (stream + 1);
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-  return z ^ (z >> 31);
-}
-
 WindField::WindField(const WindSpec& spec, std::uint64_t seed) : spec_(spec), rng_(seed) {
   if (spec_.gust_sigma > 0) {
     for (int i = 0; i < 3; ++i) gust_[i] = spec_.gust_sigma * normal_(rng_);

@@ -10,7 +10,7 @@
 #include <tuple>
 
 #include "swarmpc/common/timing.h"
-#include "swarmpc/control/agent_pool.h"
+#include "swarmpc/common/thread_pool.h"
 #include "swarmpc/sim/disturbances.h"
 
 namespace swarmpc {
@@ -119,7 +119,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const MonteCarloOptions
 
   std::mutex progress_mutex;
   int done = 0;
-  AgentPool pool(options.threads);
+  ThreadPool pool(options.threads);
   result.threads = pool.threads();
   // Each call writes only its own trial: the outcome does not depend on the scheduling.
   pool.ForEach(options.trials, [&](int k) {
@@ -133,7 +133,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const MonteCarloOptions
     } catch (const std::exception& e) {
       outcome.failed = true;
       outcome.error = e.what();
-    } catch (...) {
+    } catch (...) {  // a thread-pool task must not throw: whatever failed, the trial failed
       outcome.failed = true;
       outcome.error = "unknown exception";
     }

@@ -6,6 +6,8 @@
 #include <stdexcept>
 
 #include "swarmpc/sim/simulator.h"
+#include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/scenario/controller_factory.h"
 
 namespace swarmpc {
 
@@ -52,7 +54,7 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
 
   SwarmObservation observation;
   observation.agents.resize(n);
-  observation.perception = Perception::ForScenario(scenario);
+  observation.perception = PerceptionFor(scenario);
   std::vector<PerceivedMotion> broadcast(static_cast<size_t>(n)), moving_truth;
   for (int i = 0; i < n; ++i) observation.agents[i].goal = scenario.agents[i].goal;
   std::vector<AgentCommand> commands;

@@ -60,7 +60,7 @@ void SafetyMonitor::Check(double time, const std::vector<Vec3>& positions,
       const MovingObstacleSpec& spec = moving_[static_cast<size_t>(m)];
       const Vec3& center = moving[static_cast<size_t>(m)];
       const auto key = std::make_pair(i, n_static + m);
-      const double gap = MovingObstacleField::SignedDistance(spec, center, positions[i]) - radius_;
+      const double gap = SignedDistance(spec, center, positions[i]) - radius_;
       step_obstacle = std::min(step_obstacle, gap);
       if (gap < 0.0) {
         if (obstacle_contacts_.insert(key).second) {

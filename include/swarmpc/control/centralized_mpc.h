@@ -12,43 +12,10 @@
 #include "swarmpc/geometry/polytope.h"
 #include "swarmpc/nlp/obca_nlp.h"
 #include "swarmpc/qp/qp_solver.h"
-#include "swarmpc/scenario/scenario.h"
+#include "swarmpc/control/centralized_settings.h"
+#include "swarmpc/geometry/downwash_prism.h"
 
 namespace swarmpc {
-
-/// The keep-out set of a neighbour: a right prism around its position modelling the downwash
-/// column below it (and the body and wake above). Default: an octagon of circumradius 0.5 m
-/// (inradius 0.46 m), ±1 m tall. With the default `agent_margin` 0.25 m a drone's centre keeps
-/// ≥ 0.71 m horizontally from a neighbour's (> 0.64 m = two Firefly body radii) and may fly
-/// side by side at 0.8 m centre distance (0.8 ≥ 0.5 + 0.25 in every direction), but must stay
-/// 1.25 m above or below it: flying under a neighbour is excluded.
-struct DownwashPrism {
-  int sides = 8;             ///< n-gon, n ≥ 3
-  double radius = 0.5;       ///< circumradius [m] > 0
-  double half_height = 1.0;  ///< [m] > 0
-  /// The prism centred at `center` (first vertex at yaw 0, `Polytope::Prism`).
-  Polytope At(const Vec3& center) const;
-};
-
-/// How the per-step problem is solved.
-enum class CentralizedMethod {
-  /// Per drone, sequential convex programming on the structured QP: at the linearisation
-  /// point p̄ the OBCA constraint (3.5) has the exact dual λ* of the closest-point problem, and
-  /// its linearisation is the separating half-space n·p ≥ n·c + d_min (n = Gᵀλ*, c the closest
-  /// point). Distance to a convex set is convex, so the half-space is an inner approximation;
-  /// iterating converges to a KKT point of the per-drone NLP.
-  kSqp,
-  /// Problem (3.6) for all drones as one IPOPT NLP with exact derivatives.
-  kIpopt,
-};
-
-/// Whether neighbours' prisms are data (Algorithm 1: at positions predicted from the previous
-/// solution, so (3.6) separates into one NLP per drone) or decision variables.
-enum class CentralizedCoupling {
-  kFixedPrisms,
-  /// `centralized-joint`: both drones' positions are variables in each prism constraint.
-  kJoint,
-};
 
 /// Settings of `CentralizedMpc`; see docs/centralized.md.
 struct CentralizedMpcOptions {
@@ -78,8 +45,6 @@ struct CentralizedMpcOptions {
   ObcaIpoptOptions ipopt;
 
   bool IsValid(std::string* error) const;
-  /// From `scenario.controller` (type `centralized` or `centralized-joint`) and the world.
-  static CentralizedMpcOptions FromScenario(const Scenario& scenario);
   /// `qp_solver` with "auto" resolved.
   std::string ResolvedQpSolver() const;
 };
@@ -160,8 +125,10 @@ class CentralizedMpc {
   std::vector<int> consecutive_fallbacks_;
 };
 
-/// Builds the `centralized` / `centralized-joint` swarm controller of `scenario`.
-std::unique_ptr<SwarmController> MakeCentralizedController(const Scenario& scenario);
+/// The `centralized` swarm controller (`centralized-joint` with `CentralizedCoupling::kJoint`).
+/// Throws std::invalid_argument for invalid options or an unknown QP backend.
+std::unique_ptr<SwarmController> MakeCentralizedController(const ControllerSetup& setup,
+                                                           const CentralizedMpcOptions& options);
 
 /// Penetration of drone positions into each other's downwash prisms, for checking flights:
 /// max over ordered pairs (i, j), i ≠ j, of −SignedDistance of p_i to `prism` at p_j, i.e. > 0

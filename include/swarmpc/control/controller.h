@@ -8,9 +8,19 @@
 #include "swarmpc/common/types.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/plans.h"
-#include "swarmpc/scenario/scenario.h"
+#include "swarmpc/dynamics/vehicle.h"
+#include "swarmpc/geometry/world.h"
 
 namespace swarmpc {
+
+/// What every controller is told of its mission besides its own settings: the vehicle it flies
+/// (its model is derived from these parameters), the world as the drones know it (flight volume,
+/// static obstacles, the moving obstacles' shapes and nominal paths) and the swarm size.
+struct ControllerSetup {
+  VehicleParams vehicle;
+  WorldSpec world;
+  int num_agents = 0;  ///< drones in the swarm, ≥ 1
+};
 
 /// What one drone knows at a control tick: its measured (possibly noisy) state and the goal it
 /// was told. Never the simulator's ground truth.
@@ -76,19 +86,5 @@ class DroneController {
                        std::vector<Vec3>* plan_vel) = 0;
 };
 
-/// Builds the controller of drone `agent` (index into `scenario.agents`) for the distributed
-/// mode. Throws std::invalid_argument when the type cannot fly one drone per process (the
-/// centralised types solve all drones in one problem) or its options are bad.
-std::unique_ptr<DroneController> MakeDroneController(const Scenario& scenario, int agent);
-
-/// Controller types `MakeDroneController` can build.
-std::vector<std::string> DroneControllerTypes();
-
-/// Builds the controller `scenario.controller.type` for `scenario`. Throws std::invalid_argument
-/// with a user-facing message when the type is unknown, not available, or its options are bad.
-std::unique_ptr<SwarmController> MakeController(const Scenario& scenario);
-
-/// Controller types that `MakeController` can build.
-std::vector<std::string> AvailableControllerTypes();
 
 }  // namespace swarmpc

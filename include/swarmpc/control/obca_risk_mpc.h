@@ -15,7 +15,8 @@
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/nlp/risk_obca_nlp.h"
 #include "swarmpc/planning/path_planner.h"
-#include "swarmpc/scenario/scenario.h"
+#include "swarmpc/geometry/world.h"
+#include "swarmpc/risk/risk_spec.h"
 
 namespace swarmpc {
 
@@ -68,10 +69,6 @@ struct ObcaRiskMpcOptions {
   }();
 
   bool IsValid(std::string* error) const;
-  /// From `scenario.controller` (type `obca-risk`): `risk`, `orca.sensing_radius`,
-  /// `orca.max_neighbors`, `orca.share_plans`, the centralised margins, prism and penalty,
-  /// `time_budget`.
-  static ObcaRiskMpcOptions FromScenario(const Scenario& scenario);
   /// d_min from a drone's centre to an obstacle polytope [m].
   double ObstacleDistance() const { return tracking.body_radius + obstacle_margin; }
   /// The global path planner of `world`'s static obstacles (nullptr without any).
@@ -169,11 +166,11 @@ class ObcaRiskMpc {
   long tick_ = 0;  // control steps so far (the plan messages' time stamps)
 };
 
-/// Builds the `obca-risk` swarm controller of `scenario`.
-std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const Scenario& scenario);
-/// Builds drone `agent`'s `obca-risk` controller for the distributed mode
-/// (`ObcaRiskMpc::StepDrone`).
-std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(const Scenario& scenario,
-                                                                int agent);
+/// The `obca-risk` swarm controller. Throws std::invalid_argument for invalid options.
+std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const ControllerSetup& setup,
+                                                           const ObcaRiskMpcOptions& options);
+/// Drone `agent`'s `obca-risk` controller for the distributed mode (`ObcaRiskMpc::StepDrone`).
+std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(
+    const ControllerSetup& setup, const ObcaRiskMpcOptions& options, int agent);
 
 }  // namespace swarmpc

@@ -14,7 +14,9 @@
 #include "swarmpc/orca/orca.h"
 #include "swarmpc/planning/path_planner.h"
 #include "swarmpc/qp/qp_solver.h"
-#include "swarmpc/scenario/scenario.h"
+#include "swarmpc/control/orca_settings.h"
+#include "swarmpc/geometry/world.h"
+#include "swarmpc/risk/risk_spec.h"
 
 namespace swarmpc {
 
@@ -27,8 +29,6 @@ struct OrcaMpcOptions {
   int threads = 1;  ///< ≥ 0 worker threads (0: one per core)
 
   bool IsValid(std::string* error) const;
-  /// From `scenario.controller` (type `orca-mpc` or `orca`) and the world.
-  static OrcaMpcOptions FromScenario(const Scenario& scenario);
   /// The pair's collision set for ORCA (2 body radius + margin, the downwash z scale).
   OrcaPairShape PairShape() const;
   /// d_min from a drone's centre to a polytope.
@@ -140,10 +140,13 @@ class OrcaMpc {
   long tick_ = 0;  // control steps so far (the plan messages' time stamps)
 };
 
-/// Builds the `orca-mpc` swarm controller of `scenario`.
-std::unique_ptr<SwarmController> MakeOrcaMpcController(const Scenario& scenario);
-/// Builds drone `agent`'s `orca-mpc` controller for the distributed mode (`OrcaMpc::StepDrone`
-/// on one thread).
-std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const Scenario& scenario, int agent);
+/// The `orca-mpc` swarm controller. Throws std::invalid_argument for invalid options.
+std::unique_ptr<SwarmController> MakeOrcaMpcController(const ControllerSetup& setup,
+                                                       const OrcaMpcOptions& options);
+/// Drone `agent`'s `orca-mpc` controller for the distributed mode (`OrcaMpc::StepDrone` on one
+/// thread, whatever `options.threads` says).
+std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const ControllerSetup& setup,
+                                                            const OrcaMpcOptions& options,
+                                                            int agent);
 
 }  // namespace swarmpc

@@ -6,7 +6,6 @@
 
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/orca_mpc.h"
-#include "swarmpc/scenario/scenario.h"
 
 namespace swarmpc {
 
@@ -23,10 +22,13 @@ namespace swarmpc {
 ///     reference state (measured position, new velocity, level, zero rates), clipped to the
 ///     input limits.
 /// Uses the same `OrcaMpcOptions` as `orca-mpc` (its horizon and QP settings are unused).
-std::unique_ptr<SwarmController> MakeOrcaVelocityController(const Scenario& scenario);
-/// Builds drone `agent`'s `orca` controller for the distributed mode (the same per-drone steps
-/// 1-4, the others' states as this drone received their broadcasts).
-std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(const Scenario& scenario,
+/// Throws std::invalid_argument for invalid options.
+std::unique_ptr<SwarmController> MakeOrcaVelocityController(const ControllerSetup& setup,
+                                                            const OrcaMpcOptions& options);
+/// Drone `agent`'s `orca` controller for the distributed mode (the same per-drone steps 1-4,
+/// the others' states as this drone received their broadcasts; one thread).
+std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(const ControllerSetup& setup,
+                                                                 const OrcaMpcOptions& options,
                                                                  int agent);
 
 /// Seconds a drone takes to reach its target at the preferred speed when closer than

@@ -6,9 +6,25 @@
 #include <vector>
 
 #include "swarmpc/common/types.h"
-#include "swarmpc/scenario/scenario.h"
 
 namespace swarmpc {
+
+/// Noise on what a drone perceives of the others and of moving obstacles (its relative
+/// sensing), on top of what the other drone broadcasts of itself: independent per observer,
+/// observed thing and control tick.
+struct ObservationNoiseSpec {
+  double position = 0.0;     ///< σ [m]
+  double velocity = 0.0;     ///< σ [m/s]
+  Vec3 bias = Vec3::Zero();  ///< constant bias on observed positions [m]
+  bool active() const { return position > 0 || velocity > 0 || bias.squaredNorm() > 0; }
+};
+
+/// The radio link that carries plan messages (`orca.share_plans`): each message from one
+/// drone to another is lost independently with probability `loss` and arrives `delay` late.
+struct CommunicationSpec {
+  double loss = 0.0;   ///< [0, 1)
+  double delay = 0.0;  ///< [s] ≥ 0, rounded up to whole control periods
+};
 
 /// Position [m] and velocity [m/s] of something perceived, inertial frame.
 struct PerceivedMotion {
@@ -29,9 +45,6 @@ class Perception {
   Perception() = default;
   Perception(const ObservationNoiseSpec& noise, const CommunicationSpec& link, double control_dt,
              std::uint64_t seed);
-  /// The perception of `scenario`'s drones: its observation noise and radio link, seeded from
-  /// `simulation.seed` (the same in the simulator and in every distributed agent).
-  static Perception ForScenario(const Scenario& scenario);
 
   /// Starts control tick `tick` (0, 1, 2, ...): the drones' broadcast states and the moving
   /// obstacles' true motion. Reuses its storage (allocation-free after the first tick).

@@ -8,7 +8,8 @@
 #include "swarmpc/common/types.h"
 #include "swarmpc/dynamics/multirotor_model.h"
 #include "swarmpc/qp/qp_solver.h"
-#include "swarmpc/scenario/scenario.h"
+#include "swarmpc/control/controller.h"
+#include "swarmpc/control/tracking_settings.h"
 
 namespace swarmpc {
 
@@ -17,8 +18,8 @@ struct TrackingMpcOptions {
   double dt = 0.1;   ///< control period [s] > 0
   int horizon = 20;  ///< T ≥ 1
   Discretization discretization = Discretization::kZeroOrderHold;
-  Eigen::Matrix<double, kNx, 1> q_diag = ControllerSpec{}.q_diag;  ///< Q ≥ 0 (2.9)
-  Input r_diag = ControllerSpec{}.r_diag;                          ///< R > 0 (2.9)
+  Eigen::Matrix<double, kNx, 1> q_diag = DefaultStateWeights();  ///< Q ≥ 0 (2.9)
+  Input r_diag = DefaultInputWeights();                          ///< R > 0 (2.9)
   MpcLimits limits;
   /// Weight of the last predicted state. kLqr (default): the infinite-horizon LQR cost-to-go P
   /// of the same model and weights (the DARE solution), so that the unconstrained MPC equals
@@ -34,7 +35,6 @@ struct TrackingMpcOptions {
   QpSolverOptions solver_options;
 
   bool IsValid(std::string* error) const;
-  static TrackingMpcOptions FromScenario(const Scenario& scenario);
 };
 
 /// Result of one MPC step.
@@ -77,5 +77,14 @@ class TrackingMpc {
   Eigen::Matrix<double, kNu, kNx> lqr_gain_;
   MatA terminal_weight_;
 };
+
+/// The `tracking` controller: every drone flies its own `TrackingMpc` to its goal, ignoring the
+/// others (no collision avoidance). Throws std::invalid_argument for invalid options.
+std::unique_ptr<SwarmController> MakeTrackingController(const ControllerSetup& setup,
+                                                        const TrackingMpcOptions& options);
+/// Drone `agent`'s `tracking` controller for the distributed mode.
+std::unique_ptr<DroneController> MakeTrackingDroneController(const ControllerSetup& setup,
+                                                             const TrackingMpcOptions& options,
+                                                             int agent);
 
 }  // namespace swarmpc

@@ -13,7 +13,7 @@
 #include "swarmpc/geometry/polytope.h"
 #include "swarmpc/nlp/obca_nlp.h"
 #include "swarmpc/qp/ocp_qp.h"
-#include "swarmpc/scenario/scenario.h"
+#include "swarmpc/risk/risk_spec.h"
 
 namespace swarmpc {
 

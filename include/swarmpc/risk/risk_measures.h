@@ -15,7 +15,7 @@
 #include <string_view>
 
 #include "swarmpc/common/types.h"
-#include "swarmpc/scenario/scenario.h"
+#include "swarmpc/risk/risk_spec.h"
 
 namespace swarmpc {
 

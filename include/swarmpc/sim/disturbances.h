@@ -4,13 +4,12 @@
 #include <cstdint>
 #include <random>
 
+#include "swarmpc/common/random.h"
 #include "swarmpc/common/types.h"
 #include "swarmpc/scenario/scenario.h"
 
 namespace swarmpc {
 
-/// Derives independent stream seeds from one run seed (SplitMix64).
-std::uint64_t DeriveSeed(std::uint64_t seed, std::uint64_t stream);
 
 /// Wind = mean + gust, each gust axis a first-order Gauss–Markov process
 /// ġ = −g/T_c + σ √(2/T_c) ξ (stationary standard deviation σ), discretised exactly.

@@ -33,9 +33,6 @@ class MovingObstacleField {
   const std::vector<Vec3>& positions() const { return positions_; }
   const MovingObstacleSpec& spec(int m) const { return specs_[static_cast<size_t>(m)]; }
 
-  /// Signed distance [m] from `p` to obstacle `spec` whose reference point is at `center`
-  /// (negative inside).
-  static double SignedDistance(const MovingObstacleSpec& spec, const Vec3& center, const Vec3& p);
 
  private:
   struct ObstacleState {

@@ -1,4 +1,4 @@
-// The worker threads on which per-drone controllers solve their problems in parallel.
+// The worker threads on which per-drone controllers and Monte Carlo trials run in parallel.
 #pragma once
 
 #include <functional>
@@ -10,13 +10,13 @@ namespace swarmpc {
 /// once each, spread over the threads, and returns when all are done. The calls must be
 /// independent (each writes only its own drone's data); then the results do not depend on the
 /// thread count or on scheduling.
-class AgentPool {
+class ThreadPool {
  public:
   /// `threads` ≥ 1 workers, or 0 for one per core. The calling thread takes part.
-  explicit AgentPool(int threads);
-  ~AgentPool();
-  AgentPool(const AgentPool&) = delete;
-  AgentPool& operator=(const AgentPool&) = delete;
+  explicit ThreadPool(int threads);
+  ~ThreadPool();
+  ThreadPool(const ThreadPool&) = delete;
+  ThreadPool& operator=(const ThreadPool&) = delete;
 
   int threads() const { return threads_; }
   /// Runs fn(i) for i in [0, n). With one thread, in order on the calling thread. `fn` must

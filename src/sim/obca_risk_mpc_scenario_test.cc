@@ -18,6 +18,8 @@
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/scenario/scenario_parser.h"
 #include "swarmpc/sim/runner.h"
+#include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/scenario/controller_factory.h"
 
 namespace swarmpc {
 namespace {
@@ -64,7 +66,7 @@ std::vector<Input> FlyPastBox(RiskType type, int steps, bool with_box,
   s.world.bounds_min = Vec3(-5, -5, 0);
   s.world.bounds_max = Vec3(25, 5, 8);
   if (with_box) s.world.moving_obstacles = {SlidingBox()};
-  ObcaRiskMpcOptions options = ObcaRiskMpcOptions::FromScenario(s);
+  ObcaRiskMpcOptions options = ObcaRiskMpcOptionsFor(s);
   options.risk.type = type;
   options.risk.theta = 0.0;  // DR-CVaR with θ = 0 is the CVaR
   // On exact samples Σ = 0: the chance row is the deterministic one less κε, so make ε tiny
@@ -189,7 +191,7 @@ TEST(ObcaRiskMpcTest, FailedSolvesAreCountedAndBrake) {
   // back on every command is the LQR brake.
   Scenario s = Base(8);
   s.agents.resize(2);
-  ObcaRiskMpcOptions options = ObcaRiskMpcOptions::FromScenario(s);
+  ObcaRiskMpcOptions options = ObcaRiskMpcOptionsFor(s);
   options.risk.type = RiskType::kCvar;
   options.ipopt.max_iterations = 1;
   ObcaRiskMpc mpc(s.vehicle, s.world, 2, options);
@@ -226,7 +228,7 @@ TEST(ObcaRiskMpcTest, FallbackFliesTheShiftedPlanThenBrakes) {
   Scenario s = Base(8);
   s.agents.resize(2);
   const int n_h = s.controller.horizon;
-  ObcaRiskMpcOptions options = ObcaRiskMpcOptions::FromScenario(s);
+  ObcaRiskMpcOptions options = ObcaRiskMpcOptionsFor(s);
   ObcaRiskMpc mpc(s.vehicle, s.world, 2, options);
   const TrackingMpc brake(s.vehicle, options.tracking);
   const DiscreteLinearModel model =
@@ -292,7 +294,7 @@ TEST(ObcaRiskScenarioKeysTest, ParsesRiskOrcaSubsetAndCentralizedKeys) {
           "  collision_penalty: {l2: 100, l1: 10}\n",
       "t.yaml");
   EXPECT_EQ(s.controller.type, "obca-risk");
-  const ObcaRiskMpcOptions o = ObcaRiskMpcOptions::FromScenario(s);
+  const ObcaRiskMpcOptions o = ObcaRiskMpcOptionsFor(s);
   EXPECT_EQ(o.tracking.horizon, 10);
   EXPECT_EQ(o.risk.type, RiskType::kDrCvar);
   EXPECT_DOUBLE_EQ(o.risk.alpha, 0.1);
@@ -330,7 +332,7 @@ TEST(ObcaRiskScenarioKeysTest, SharesPlansUnlessToldNotTo) {
   const Scenario retyped =
       LoadScenario("hexagon-swap", {ParseOverride("controller.type=obca-risk")});
   EXPECT_TRUE(retyped.controller.orca.share_plans);
-  EXPECT_TRUE(ObcaRiskMpcOptions::FromScenario(retyped).share_plans);
+  EXPECT_TRUE(ObcaRiskMpcOptionsFor(retyped).share_plans);
 }
 
 TEST(ObcaRiskScenarioKeysTest, RejectsOrcaOnlyAndSqpKeys) {

@@ -1,4 +1,4 @@
-// `RunOrcaBenchmark` (include/swarmpc/control/orca_benchmark.h). The file is not called
+// `RunOrcaBenchmark` (include/swarmpc/benchmarks/orca_benchmark.h). The file is not called
 // orca_benchmark.cc: the build takes *_benchmark.cc for Google Benchmark programs.
 #include <algorithm>
 #include <chrono>
@@ -13,13 +13,14 @@
 #include <utility>
 #include <vector>
 
-#include "swarmpc/control/orca_benchmark.h"
+#include "swarmpc/benchmarks/orca_benchmark.h"
 #include "swarmpc/dynamics/mixer.h"
 #include "swarmpc/geometry/neighbor_index.h"
 #include "swarmpc/qp/qp_solver.h"
 #include "swarmpc/risk/risk_measures.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/sim/multirotor_plant.h"
+#include "swarmpc/scenario/controller_options.h"
 
 namespace swarmpc {
 namespace {
@@ -177,7 +178,7 @@ struct OrcaBenchmarkFlight::Plants {
 OrcaBenchmarkFlight::OrcaBenchmarkFlight(const Scenario& scenario) : scenario_(scenario) {
   const int n = static_cast<int>(scenario.agents.size());
   mpc_ = std::make_unique<OrcaMpc>(scenario.vehicle, scenario.world, n,
-                                   OrcaMpcOptions::FromScenario(scenario));
+                                   OrcaMpcOptionsFor(scenario));
   plants_ = std::make_unique<Plants>(scenario);
   measured_.resize(static_cast<size_t>(n));
   goals_.resize(static_cast<size_t>(n));

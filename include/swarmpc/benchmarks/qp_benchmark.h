@@ -1,4 +1,4 @@
-// The closed-loop QP benchmark (issue 3): the firefly tracking QP with moving half-planes, a
+// The closed-loop QP benchmark: the firefly tracking QP with moving half-planes, a
 // closed-loop MPC sequence of stored instances, and the timing of two backends on them.
 #pragma once
 
@@ -8,6 +8,7 @@
 
 #include "swarmpc/common/types.h"
 #include "swarmpc/qp/ocp_qp.h"
+#include "swarmpc/qp/ocp_qp_dump.h"
 #include "swarmpc/qp/qp_solver.h"
 
 namespace swarmpc {
@@ -174,14 +175,6 @@ QpBenchmarkResult RunQpBenchmark(const QpBenchmarkSequence& sequence, const std:
 /// "warm_start", "steps", "swarmpc": {...}, "ipopt": {...}, "speedup", ...}]}; see docs/cli.md.
 std::string QpBenchmarkJson(const std::vector<QpBenchmarkResult>& results);
 
-/// Writes `qp` in the plain-text dump format of docs/qp-dump-format.md (every number %.17g,
-/// so reading it back is bit-exact; ±inf as inf / -inf). `comment` lines (may be empty, may
-/// contain newlines) are written first, each prefixed by "# ".
-void WriteOcpQpDump(const OcpQp& qp, std::ostream& out, const std::string& comment = "");
-/// Reads one dump written by `WriteOcpQpDump`. On failure returns false and says why (with the
-/// line number) in `error` (may be nullptr). Checks the syntax and that each field has the size
-/// its header announces, not `OcpQp::IsValid` (call it yourself).
-bool ReadOcpQpDump(std::istream& in, OcpQp* qp, std::string* error);
 /// Writes `sequence` to `directory`/<case name>/: step_000.txt … (one `WriteOcpQpDump` per
 /// instance) and generator.csv (step, status, iterations, objective, u0 of the generator).
 /// Creates the directories. Returns false with a message in `error` when a file cannot be

@@ -1,4 +1,4 @@
-#include "swarmpc/qp/qp_benchmark.h"
+#include "swarmpc/benchmarks/qp_benchmark.h"
 
 #include <gtest/gtest.h>
 

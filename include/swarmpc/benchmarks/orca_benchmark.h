@@ -1,4 +1,4 @@
-// The ORCA-MPC benchmark (issue 5, `swarmpc bench orca`): the per-drone step of the
+// The ORCA-MPC benchmark (`swarmpc bench orca`): the per-drone step of the
 // decentralised controller with its 10 neighbours at horizon 20, and the wall time of a whole
 // control step as the swarm grows, flown closed loop on the nonlinear plant.
 #pragma once
@@ -49,7 +49,7 @@ struct OrcaBenchmarkOptions {
   int max_neighbors = 10;          ///< K, 1..64: `OrcaSpec::max_neighbors`
   double sensing_radius = 10.0;    ///< [m] > 0: `OrcaSpec::sensing_radius`
   std::string solver = "riccati";  ///< the controller's QP backend
-  /// Issue 6: the per-drone case flown again with each of these risk types (`RiskSpec`, its
+  /// The per-drone case flown again with each of these risk types (`RiskSpec`, its
   /// default α, θ and 10 samples per look-ahead step; no reference solver), against the
   /// deterministic per-drone case of the same run.
   std::vector<RiskType> risks;
@@ -146,10 +146,10 @@ struct OrcaDroneCaseResult {
   double reference_speedup = 0.0;
 };
 
-/// Issue 5's figures, for context: the target and the Python prototype (not measured here).
+/// Figures for context: the target and the Python prototype (not measured here).
 inline constexpr double kOrcaTargetMedianMs = 0.5;
 inline constexpr double kOrcaPrototypeStepMs = 60.0;
-/// Issue 6's target for the risk-aware QP (10 samples, 10 neighbours, horizon 20).
+/// The target for the risk-aware QP (10 samples, 10 neighbours, horizon 20).
 inline constexpr double kOrcaRiskTargetMedianMs = 2.0;
 
 /// One (size, threads) of the scaling case.

@@ -7,6 +7,8 @@
 
 #include "swarmpc/dynamics/vehicle.h"
 #include "swarmpc/scenario/scenario_parser.h"
+#include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/scenario/controller_factory.h"
 
 namespace swarmpc {
 namespace {
@@ -234,12 +236,12 @@ TEST(CentralizedScenarioKeysTest, ParsesTheCentralizedKeysAndRejectsBadOnes) {
   EXPECT_DOUBLE_EQ(c.sqp_tolerance, 0.01);
   EXPECT_DOUBLE_EQ(c.obstacle_margin, 0.1);
   EXPECT_DOUBLE_EQ(c.agent_margin, 0.3);
-  EXPECT_EQ(c.prism_sides, 6);
-  EXPECT_DOUBLE_EQ(c.prism_radius, 0.4);
-  EXPECT_DOUBLE_EQ(c.prism_half_height, 2.0);
+  EXPECT_EQ(c.prism.sides, 6);
+  EXPECT_DOUBLE_EQ(c.prism.radius, 0.4);
+  EXPECT_DOUBLE_EQ(c.prism.half_height, 2.0);
   EXPECT_DOUBLE_EQ(c.collision_l2, 100);
   EXPECT_DOUBLE_EQ(c.collision_l1, 10);
-  const CentralizedMpcOptions o = CentralizedMpcOptions::FromScenario(s);
+  const CentralizedMpcOptions o = CentralizedMpcOptionsFor(s);
   EXPECT_EQ(o.method, CentralizedMethod::kIpopt);
   EXPECT_EQ(o.prism.sides, 6);
   EXPECT_THROW(ParseScenario(head + "controller: {type: centralized, method: newton}\n", "t.yaml"),

@@ -16,6 +16,7 @@
 #include "swarmpc/risk/risk_measures.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/sim/runner.h"
+#include "swarmpc/scenario/controller_options.h"
 
 namespace swarmpc {
 namespace {
@@ -36,7 +37,7 @@ constexpr RiskType kAllTypes[] = {RiskType::kDeterministic, RiskType::kChance, R
 std::vector<Input> FlyPastPhantom(RiskType type, double jitter, int steps, double* max_margin,
                                   double theta = 0.01) {
   const Scenario s = LoadScenario("head-on");
-  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(s);
+  OrcaMpcOptions options = OrcaMpcOptionsFor(s);
   options.risk.type = type;
   options.risk.theta = theta;
   WorldSpec world;
@@ -66,7 +67,7 @@ std::vector<Input> FlyPastPhantom(RiskType type, double jitter, int steps, doubl
 /// form δ = ρ(nᵀw). Both QPs, solved by IPOPT, must fly the same plan.
 TEST(OrcaRiskTest, ClosedFormTighteningEqualsTheEpigraphQpWithAuxiliaries) {
   const Scenario scenario = LoadScenario("hexagon-swap");
-  TrackingMpcOptions to = TrackingMpcOptions::FromScenario(scenario);
+  TrackingMpcOptions to = TrackingMpcOptionsFor(scenario);
   to.horizon = 10;
   const TrackingMpc tracking(scenario.vehicle, to);
   OcpQp base = tracking.qp();

@@ -1,7 +1,7 @@
-// The ORCA-MPC benchmark harness (issue 5): its flights really give every drone K neighbours,
+// The ORCA-MPC benchmark harness: its flights really give every drone K neighbours,
 // the scenario is the documented sphere, the ratios are computed within the run, and bad
 // options are rejected. No timing assertions: timings are the benchmark's output, not a test.
-#include "swarmpc/control/orca_benchmark.h"
+#include "swarmpc/benchmarks/orca_benchmark.h"
 
 #include <gtest/gtest.h>
 

@@ -11,6 +11,7 @@
 
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/sim/runner.h"
+#include "swarmpc/scenario/controller_options.h"
 
 namespace swarmpc {
 namespace {
@@ -26,7 +27,7 @@ State Hover(const Vec3& p, const Vec3& v = Vec3::Zero()) {
 
 TEST(OrcaMpcTest, RowsAreTheOrcaPlanesOfThePredictedPair) {
   const Scenario s = LoadScenario("head-on");
-  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(s);
+  OrcaMpcOptions options = OrcaMpcOptionsFor(s);
   options.orca.right_hand_bias = 0.0;
   WorldSpec world;
   OrcaMpc mpc(s.vehicle, world, 2, options);
@@ -64,7 +65,7 @@ TEST(OrcaMpcTest, RowsAreTheOrcaPlanesOfThePredictedPair) {
 
 TEST(OrcaMpcTest, RightHandBiasTurnsBothNormalsTheSameWay) {
   const Scenario s = LoadScenario("head-on");
-  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(s);
+  OrcaMpcOptions options = OrcaMpcOptionsFor(s);
   options.orca.right_hand_bias = 0.2;
   OrcaMpc mpc(s.vehicle, WorldSpec{}, 2, options);
   const std::vector<State> x = {Hover({0, 0, 3}, {1, 0, 0}), Hover({6, 0, 3}, {-1, 0, 0})};
@@ -79,7 +80,7 @@ TEST(OrcaMpcTest, RightHandBiasTurnsBothNormalsTheSameWay) {
 
 TEST(OrcaMpcTest, ObstacleRowsAreSeparatingPlanesAtThePredictedPositions) {
   const Scenario s = LoadScenario("head-on");
-  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(s);
+  OrcaMpcOptions options = OrcaMpcOptionsFor(s);
   WorldSpec world;
   world.bounds_min = Vec3(-10, -10, 0);
   world.bounds_max = Vec3(10, 10, 8);
@@ -107,7 +108,7 @@ TEST(OrcaMpcTest, ObstacleRowsAreSeparatingPlanesAtThePredictedPositions) {
 
 TEST(OrcaMpcTest, FailedSolvesFlyTheFallbackAndAreCounted) {
   const Scenario s = LoadScenario("head-on");
-  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(s);
+  OrcaMpcOptions options = OrcaMpcOptionsFor(s);
   options.tracking.solver_options.max_iterations = 1;  // no solve can converge
   OrcaMpc mpc(s.vehicle, WorldSpec{}, 2, options);
   const std::vector<State> x = {Hover({0, 0, 3}, {1, 0, 0}), Hover({6, 0, 3}, {-1, 0, 0})};

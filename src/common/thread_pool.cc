@@ -1,4 +1,4 @@
-#include "swarmpc/control/agent_pool.h"
+#include "swarmpc/common/thread_pool.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -8,19 +8,19 @@
 
 namespace swarmpc {
 
-struct AgentPool::Arena {
+struct ThreadPool::Arena {
   explicit Arena(int threads) : arena(threads) {}
   tbb::task_arena arena;
 };
 
-AgentPool::AgentPool(int threads) {
+ThreadPool::ThreadPool(int threads) {
   threads_ = threads > 0 ? threads : std::max(1, tbb::this_task_arena::max_concurrency());
   if (threads_ > 1) arena_ = std::make_unique<Arena>(threads_);
 }
 
-AgentPool::~AgentPool() = default;
+ThreadPool::~ThreadPool() = default;
 
-void AgentPool::ForEach(int n, const std::function<void(int)>& fn) {
+void ThreadPool::ForEach(int n, const std::function<void(int)>& fn) {
   if (!arena_ || n <= 1) {
     for (int i = 0; i < n; ++i) fn(i);
     return;

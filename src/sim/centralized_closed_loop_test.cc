@@ -23,10 +23,7 @@ Scenario Centralized(const std::string& name) {
 /// inside another's downwash prism).
 double MaxPenetration(const Scenario& s, const RunResult& r) {
   const size_t n = s.agents.size();
-  DownwashPrism prism;
-  prism.sides = s.controller.centralized.prism_sides;
-  prism.radius = s.controller.centralized.prism_radius;
-  prism.half_height = s.controller.centralized.prism_half_height;
+  const DownwashPrism prism = s.controller.centralized.prism;
   double worst = -1e9;
   std::vector<Vec3> positions(n);
   for (size_t k = 0; k + n <= r.trajectory.size(); k += n) {

@@ -92,8 +92,7 @@ if(SWARMPC_BUILD_TESTS)
       target_link_libraries(${area}_test PRIVATE swarmpc GTest::gtest_main yaml-cpp
                             nlohmann_json::nlohmann_json PkgConfig::IPOPT swarmpc_warnings)
       target_compile_definitions(${area}_test PRIVATE
-        SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-        SWARMPC_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+        SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       gtest_discover_tests(${area}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
     endif()
   endforeach()

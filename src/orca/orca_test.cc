@@ -19,7 +19,7 @@
 namespace swarmpc {
 namespace {
 
-const std::string kDataDir = SWARMPC_SHARED_DIR "/data/orca3d";
+const std::string kDataDir = SWARMPC_SOURCE_DIR "/tests/data/orca3d";
 
 // The reference ran in single precision (ε = 2⁻²⁴ ≈ 6e-8) on inputs printed with 7 significant
 // digits (a second relative rounding of ≤ 5e-8). Where the plane is well conditioned that gives

@@ -1145,7 +1145,7 @@ TEST(BuiltinScenariosTest, LoadScenarioFallsBackToAPath) {
 
 TEST(PeerMissionsTest, AllLscRandomMissionsParse) {
   const std::filesystem::path dir =
-      std::filesystem::path(SWARMPC_SHARED_DIR) / "data" / "peer-missions" / "lsc-random";
+      std::filesystem::path(SWARMPC_SOURCE_DIR) / "bench" / "missions" / "lsc-random";
   ASSERT_TRUE(std::filesystem::is_directory(dir)) << dir;
   int files = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir)) {

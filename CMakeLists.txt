@@ -104,7 +104,8 @@ if(SWARMPC_BUILD_TESTS)
                           swarmpc_warnings)
     target_compile_definitions(cli_test PRIVATE
       SWARMPC_BINARY="$<TARGET_FILE:swarmpc_cli>"
-      SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+      SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      $<$<BOOL:${SWARMPC_SANITIZE}>:SWARMPC_SANITIZED_BUILD>)
     add_dependencies(cli_test swarmpc_cli)
     # Real-time runs (suites named RealTime*) race the wall clock with several processes, so
     # they run alone: a parallel test on 2 cores would steal the agents' deadlines.

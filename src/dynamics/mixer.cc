@@ -2,7 +2,6 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -38,7 +37,11 @@ Mixer::Mixer(const VehicleParams& params) {
 }
 
 Input Mixer::WrenchFromRotorSpeeds(const Eigen::VectorXd& omega) const {
-  assert(omega.size() == allocation_.cols());
+  if (omega.size() != allocation_.cols()) {
+    throw std::invalid_argument("Mixer::WrenchFromRotorSpeeds: " + std::to_string(omega.size()) +
+                                " rotor speeds for " + std::to_string(allocation_.cols()) +
+                                " rotors");
+  }
   Input wrench = Input::Zero();
   for (Eigen::Index i = 0; i < allocation_.cols(); ++i) {
     wrench += allocation_.col(i) * (omega(i) * omega(i));

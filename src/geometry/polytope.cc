@@ -2,12 +2,12 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 namespace swarmpc {
@@ -458,7 +458,13 @@ double Polytope::DistanceOutside(const Vec3& p, int worst_row, double violation,
       best = projected;
     }
   }
-  assert(std::isfinite(best_sq));
+  // p violates a row with a face (P is the intersection of those), and every violated face is
+  // searched unless a nearer point was found, so the distance is finite whenever its square can
+  // be: when the largest violation squared is. (Non-finite p or huge violations give +inf.)
+  if (!std::isfinite(best_sq) && std::isfinite(violation * violation)) {
+    throw std::logic_error("Polytope::DistanceOutside: no nearest point found for a violation of " +
+                           std::to_string(violation));
+  }
   if (closest != nullptr) *closest = best;
   return std::sqrt(best_sq);
 }

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <numbers>
+#include <string>
 
 namespace swarmpc {
 namespace {
@@ -65,48 +67,28 @@ TEST(VehicleTest, RotorRingPlacesRotorsOnACircle) {
 }
 
 TEST(VehicleTest, IsValidRejectsEachBadRange) {
-  std::string error;
-  VehicleParams params = FireflyParams();
-  params.mass = -1.0;
-  EXPECT_FALSE(params.IsValid(&error));
-  EXPECT_NE(error.find("mass"), std::string::npos);
-
-  params = FireflyParams();
-  params.inertia.y() = 0.0;
-  EXPECT_FALSE(params.IsValid(&error));
-  EXPECT_NE(error.find("inertia"), std::string::npos);
-
-  params = FireflyParams();
-  params.min_rotor_speed = 900.0;
-  EXPECT_FALSE(params.IsValid(&error));
-  EXPECT_NE(error.find("min_rotor_speed"), std::string::npos);
-
-  params = FireflyParams();
-  params.motor_time_constant = std::nan("");
-  EXPECT_FALSE(params.IsValid(&error));
-  EXPECT_NE(error.find("motor_time_constant"), std::string::npos);
-
-  params = FireflyParams();
-  params.drag.z() = -0.1;
-  EXPECT_FALSE(params.IsValid(&error));
-  EXPECT_NE(error.find("drag"), std::string::npos);
-
-  params = FireflyParams();
-  params.rotors.resize(3);
-  EXPECT_FALSE(params.IsValid(&error));
-  EXPECT_NE(error.find("at least 4 rotors"), std::string::npos);
-
-  params = FireflyParams();
-  params.rotors[2].direction = 0;
-  EXPECT_FALSE(params.IsValid(&error));
-  EXPECT_NE(error.find("direction"), std::string::npos);
-
-  // Too heavy to hover: 6 k_F Ω_max² = 36 N < 5 kg · g.
-  params = FireflyParams();
-  params.mass = 5.0;
-  EXPECT_FALSE(params.IsValid(&error));
-  EXPECT_NE(error.find("cannot hover"), std::string::npos);
-
+  struct Case {
+    const char* expected;  // part of the error message
+    std::function<void(VehicleParams&)> spoil;
+  };
+  const Case cases[] = {
+      {"mass", [](VehicleParams& p) { p.mass = -1.0; }},
+      {"inertia", [](VehicleParams& p) { p.inertia.y() = 0.0; }},
+      {"min_rotor_speed", [](VehicleParams& p) { p.min_rotor_speed = 900.0; }},
+      {"motor_time_constant", [](VehicleParams& p) { p.motor_time_constant = std::nan(""); }},
+      {"drag", [](VehicleParams& p) { p.drag.z() = -0.1; }},
+      {"at least 4 rotors", [](VehicleParams& p) { p.rotors.resize(3); }},
+      {"direction", [](VehicleParams& p) { p.rotors[2].direction = 0; }},
+      // Too heavy to hover: 6 k_F Ω_max² = 36 N < 5 kg · g.
+      {"cannot hover", [](VehicleParams& p) { p.mass = 5.0; }},
+  };
+  for (const Case& c : cases) {
+    VehicleParams params = FireflyParams();
+    c.spoil(params);
+    std::string error;
+    EXPECT_FALSE(params.IsValid(&error)) << c.expected;
+    EXPECT_NE(error.find(c.expected), std::string::npos) << error;
+  }
   EXPECT_FALSE(VehicleParams().IsValid(nullptr));  // no rotors
 }
 

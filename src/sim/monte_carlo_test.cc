@@ -5,6 +5,7 @@
 #include <mutex>
 #include <set>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include "swarmpc/scenario/builtin_scenarios.h"
@@ -82,6 +83,14 @@ Scenario TwoHoverers() {
   return s;
 }
 
+// `trials` trials of `s` on two threads (base seed 1).
+MonteCarloResult RunTrials(const Scenario& s, int trials) {
+  MonteCarloOptions o;
+  o.trials = trials;
+  o.threads = 2;
+  return RunMonteCarlo(s, o);
+}
+
 TEST(MonteCarloTest, TrialsUseDerivedSeedsAndDoNotDependOnThreads) {
   Scenario s = TwoHoverers();
   s.simulation.noise = SensorNoiseSpec::Realistic();
@@ -153,10 +162,7 @@ TEST(MonteCarloTest, TrialsUseDerivedSeedsAndDoNotDependOnThreads) {
 TEST(MonteCarloTest, WithoutNoiseEveryTrialFliesTheSameAndControllerThreadsAreOne) {
   Scenario s = TwoHoverers();
   s.controller.threads = 8;  // forced to 1 inside: trials are the parallel unit
-  MonteCarloOptions o;
-  o.trials = 3;
-  o.threads = 2;
-  const MonteCarloResult r = RunMonteCarlo(s, o);
+  const MonteCarloResult r = RunTrials(s, 3);
   ASSERT_EQ(r.trials.size(), 3u);
   for (const TrialOutcome& t : r.trials) {
     EXPECT_FALSE(t.failed) << t.error;
@@ -179,10 +185,7 @@ TEST(MonteCarloTest, HeadOnTrackingCollidesInEveryTrial) {
   s.agents[1].name = "d2";
   s.agents[1].start = Vec3(2, 0, 1.5);
   s.agents[1].goal = Vec3(-2, 0, 1.5);
-  MonteCarloOptions o;
-  o.trials = 4;
-  o.threads = 2;
-  const MonteCarloResult r = RunMonteCarlo(s, o);
+  const MonteCarloResult r = RunTrials(s, 4);
   const MonteCarloSummary& m = r.summary;
   EXPECT_EQ(m.collision_trials, 4);
   EXPECT_GE(m.collisions, 4);
@@ -196,10 +199,7 @@ TEST(MonteCarloTest, HeadOnTrackingCollidesInEveryTrial) {
 TEST(MonteCarloTest, FailedTrialsAreRecordedNotThrownAndLeaveTheRates) {
   Scenario s = TwoHoverers();
   s.controller.type = "no-such-controller";  // MakeController throws in every trial
-  MonteCarloOptions o;
-  o.trials = 2;
-  o.threads = 2;
-  const MonteCarloResult r = RunMonteCarlo(s, o);
+  const MonteCarloResult r = RunTrials(s, 2);
   ASSERT_EQ(r.trials.size(), 2u);
   for (const TrialOutcome& t : r.trials) {
     EXPECT_TRUE(t.failed);
@@ -208,8 +208,8 @@ TEST(MonteCarloTest, FailedTrialsAreRecordedNotThrownAndLeaveTheRates) {
   EXPECT_EQ(r.summary.failed_trials, 2);
   EXPECT_EQ(r.summary.completed_trials, 0);
   EXPECT_EQ(r.summary.collision_probability, 0.0);
-  EXPECT_EQ(r.summary.ci95_low, 0.0);
-  EXPECT_EQ(r.summary.ci95_high, 1.0);
+  // A rate over no completed trial: Wilson(0, 0) = [0, 1].
+  EXPECT_EQ(std::make_pair(r.summary.ci95_low, r.summary.ci95_high), WilsonInterval(0, 0));
 }
 
 TEST(MonteCarloTest, SummaryPoolsPerTrialMetrics) {

@@ -5,6 +5,16 @@
 #include "swarmpc/sim/moving_obstacles.h"
 
 namespace swarmpc {
+namespace {
+
+// A clearance [m] when there is something to measure it against and a step measured it (it
+// starts at 1e300), else none.
+std::optional<double> Measured(bool measurable, double clearance) {
+  if (!measurable || clearance > 1e299) return std::nullopt;
+  return clearance;
+}
+
+}  // namespace
 
 SafetyMonitor::SafetyMonitor(const WorldSpec& world, double body_radius, int num_agents)
     : obstacles_(world.obstacles),
@@ -78,20 +88,16 @@ void SafetyMonitor::Check(double time, const std::vector<Vec3>& positions,
 }
 
 std::optional<double> SafetyMonitor::min_agent_clearance() const {
-  if (num_agents_ < 2 || min_agent_ > 1e299) return std::nullopt;
-  return min_agent_;
+  return Measured(num_agents_ >= 2, min_agent_);
 }
 std::optional<double> SafetyMonitor::min_obstacle_clearance() const {
-  if ((obstacles_.empty() && moving_.empty()) || min_obstacle_ > 1e299) return std::nullopt;
-  return min_obstacle_;
+  return Measured(!obstacles_.empty() || !moving_.empty(), min_obstacle_);
 }
 std::optional<double> SafetyMonitor::last_agent_clearance() const {
-  if (num_agents_ < 2 || last_agent_ > 1e299) return std::nullopt;
-  return last_agent_;
+  return Measured(num_agents_ >= 2, last_agent_);
 }
 std::optional<double> SafetyMonitor::last_obstacle_clearance() const {
-  if ((obstacles_.empty() && moving_.empty()) || last_obstacle_ > 1e299) return std::nullopt;
-  return last_obstacle_;
+  return Measured(!obstacles_.empty() || !moving_.empty(), last_obstacle_);
 }
 
 }  // namespace swarmpc

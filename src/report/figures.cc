@@ -14,220 +14,29 @@
 #include <stdexcept>
 
 #include "report/palette.h"
+#include "report/plot.h"
 
 namespace swarmpc {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
-constexpr double kPi = 3.14159265358979323846;
-
-struct Rgb {
-  double r, g, b;
-};
+using plot::Align;
+using plot::Axes;
+using plot::Cross;
+using plot::HullXy;
+using plot::kPi;
+using plot::Legend;
+using plot::NiceTicks;
+using plot::PolygonPath;
+using plot::Rgb;
+using plot::SetColor;
+using plot::Text;
+using plot::TickLabel;
+using plot::VerticalText;
 
 Rgb AgentColor(int i) {
   const std::uint32_t c = AgentColorRgb(i);
   return {((c >> 16) & 0xFF) / 255.0, ((c >> 8) & 0xFF) / 255.0, (c & 0xFF) / 255.0};
-}
-
-void SetColor(cairo_t* cr, Rgb c, double alpha = 1.0) {
-  cairo_set_source_rgba(cr, c.r, c.g, c.b, alpha);
-}
-
-// Round tick steps 1, 2, 5 × 10^k covering [lo, hi] with about `target` intervals.
-std::vector<double> NiceTicks(double lo, double hi, int target = 6) {
-  std::vector<double> ticks;
-  if (!(hi > lo) || !std::isfinite(lo) || !std::isfinite(hi)) return ticks;
-  const double raw = (hi - lo) / target;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  double step = mag;
-  for (double m : {1.0, 2.0, 5.0, 10.0}) {
-    if (m * mag >= raw) {
-      step = m * mag;
-      break;
-    }
-  }
-  for (double t = std::ceil(lo / step - 1e-9) * step; t <= hi + 1e-9 * step; t += step) {
-    ticks.push_back(std::abs(t) < 1e-12 * step ? 0.0 : t);
-  }
-  return ticks;
-}
-
-std::string TickLabel(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
-enum class Align { kLeft, kCenter, kRight };
-
-void Text(cairo_t* cr, double x, double y, const std::string& s, double size, Align h,
-          double v_align = 0.35, bool bold = false) {
-  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL,
-                         bold ? CAIRO_FONT_WEIGHT_BOLD : CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_font_size(cr, size);
-  cairo_text_extents_t e;
-  cairo_text_extents(cr, s.c_str(), &e);
-  double dx = -e.x_bearing;
-  if (h == Align::kCenter) dx -= e.width / 2;
-  if (h == Align::kRight) dx -= e.width;
-  cairo_move_to(cr, x + dx, y + v_align * size);
-  cairo_show_text(cr, s.c_str());
-}
-
-void VerticalText(cairo_t* cr, double x, double y, const std::string& s, double size) {
-  cairo_save(cr);
-  cairo_translate(cr, x, y);
-  cairo_rotate(cr, -kPi / 2);
-  Text(cr, 0, 0, s, size, Align::kCenter);
-  cairo_restore(cr);
-}
-
-// A 2D plot area: data limits mapped onto a rectangle of the surface (y up).
-struct Axes {
-  cairo_t* cr;
-  double left, top, width, height;
-  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
-  double X(double v) const { return left + (v - x0) / (x1 - x0) * width; }
-  double Y(double v) const { return top + height - (v - y0) / (y1 - y0) * height; }
-
-  void EqualAspect() {
-    const double sx = (x1 - x0) / width, sy = (y1 - y0) / height, s = std::max(sx, sy);
-    const double cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
-    x0 = cx - s * width / 2;
-    x1 = cx + s * width / 2;
-    y0 = cy - s * height / 2;
-    y1 = cy + s * height / 2;
-  }
-
-  void Frame(const std::string& xlabel, const std::string& ylabel, const std::string& title) {
-    cairo_save(cr);
-    cairo_set_line_width(cr, 0.5);
-    cairo_set_source_rgb(cr, 0.88, 0.88, 0.88);
-    for (double t : NiceTicks(x0, x1)) {
-      cairo_move_to(cr, X(t), top);
-      cairo_line_to(cr, X(t), top + height);
-    }
-    for (double t : NiceTicks(y0, y1)) {
-      cairo_move_to(cr, left, Y(t));
-      cairo_line_to(cr, left + width, Y(t));
-    }
-    cairo_stroke(cr);
-    cairo_set_source_rgb(cr, 0.15, 0.15, 0.15);
-    cairo_set_line_width(cr, 0.8);
-    cairo_rectangle(cr, left, top, width, height);
-    cairo_stroke(cr);
-    for (double t : NiceTicks(x0, x1)) {
-      cairo_move_to(cr, X(t), top + height);
-      cairo_line_to(cr, X(t), top + height + 3);
-      cairo_stroke(cr);
-      Text(cr, X(t), top + height + 10, TickLabel(t), 8.5, Align::kCenter);
-    }
-    for (double t : NiceTicks(y0, y1)) {
-      cairo_move_to(cr, left - 3, Y(t));
-      cairo_line_to(cr, left, Y(t));
-      cairo_stroke(cr);
-      Text(cr, left - 5, Y(t), TickLabel(t), 8.5, Align::kRight);
-    }
-    Text(cr, left + width / 2, top + height + 25, xlabel, 10, Align::kCenter);
-    VerticalText(cr, left - 36, top + height / 2, ylabel, 10);
-    Text(cr, left + width / 2, top - 12, title, 11, Align::kCenter, 0.35, true);
-    cairo_restore(cr);
-  }
-
-  // Polyline through (x[i], y[i]); NaN values break the line.
-  void Line(const std::vector<double>& x, const std::vector<double>& y, Rgb color,
-            double line_width = 1.2, bool dashed = false) {
-    cairo_save(cr);
-    cairo_rectangle(cr, left, top, width, height);
-    cairo_clip(cr);
-    SetColor(cr, color);
-    cairo_set_line_width(cr, line_width);
-    cairo_set_line_join(cr, CAIRO_LINE_JOIN_ROUND);
-    if (dashed) {
-      const double dash[] = {5, 3};
-      cairo_set_dash(cr, dash, 2, 0);
-    }
-    bool pen_down = false;
-    for (size_t i = 0; i < x.size() && i < y.size(); ++i) {
-      if (!std::isfinite(x[i]) || !std::isfinite(y[i])) {
-        pen_down = false;
-        continue;
-      }
-      if (pen_down) {
-        cairo_line_to(cr, X(x[i]), Y(y[i]));
-      } else {
-        cairo_move_to(cr, X(x[i]), Y(y[i]));
-      }
-      pen_down = true;
-    }
-    cairo_stroke(cr);
-    cairo_restore(cr);
-  }
-};
-
-void Legend(cairo_t* cr, double right, double top, const std::vector<std::string>& labels,
-            const std::vector<Rgb>& colors, const std::vector<bool>& dashed = {}) {
-  if (labels.empty()) return;
-  const double row = 12;
-  double width = 0;
-  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_font_size(cr, 8.5);
-  for (const std::string& l : labels) {
-    cairo_text_extents_t e;
-    cairo_text_extents(cr, l.c_str(), &e);
-    width = std::max(width, e.x_advance);
-  }
-  const double box_w = width + 30, box_h = row * labels.size() + 6;
-  cairo_save(cr);
-  cairo_set_source_rgba(cr, 1, 1, 1, 0.85);
-  cairo_rectangle(cr, right - box_w, top, box_w, box_h);
-  cairo_fill_preserve(cr);
-  cairo_set_source_rgb(cr, 0.7, 0.7, 0.7);
-  cairo_set_line_width(cr, 0.5);
-  cairo_stroke(cr);
-  for (size_t i = 0; i < labels.size(); ++i) {
-    const double y = top + 3 + row * (i + 0.5);
-    SetColor(cr, colors[i]);
-    cairo_set_line_width(cr, 1.5);
-    if (i < dashed.size() && dashed[i]) {
-      const double dash[] = {4, 2};
-      cairo_set_dash(cr, dash, 2, 0);
-    }
-    cairo_move_to(cr, right - box_w + 4, y);
-    cairo_line_to(cr, right - box_w + 20, y);
-    cairo_stroke(cr);
-    cairo_set_dash(cr, nullptr, 0, 0);
-    cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-    Text(cr, right - box_w + 24, y, labels[i], 8.5, Align::kLeft);
-  }
-  cairo_restore(cr);
-}
-
-// 2D convex hull (monotone chain) of the xy-projection of `points`, counter-clockwise.
-std::vector<Eigen::Vector2d> HullXy(const std::vector<Vec3>& points) {
-  std::vector<Eigen::Vector2d> p;
-  for (const Vec3& v : points) p.emplace_back(v.x(), v.y());
-  std::sort(p.begin(), p.end(), [](const auto& a, const auto& b) {
-    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
-  });
-  if (p.size() < 3) return p;
-  auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-    return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
-  };
-  std::vector<Eigen::Vector2d> h(2 * p.size());
-  size_t k = 0;
-  for (size_t i = 0; i < p.size(); ++i) {
-    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
-    h[k++] = p[i];
-  }
-  for (size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
-    while (k >= t && cross(h[k - 2], h[k - 1], p[i - 1]) <= 0) --k;
-    h[k++] = p[i - 1];
-  }
-  h.resize(k - 1);
-  return h;
 }
 
 // Per-agent series of one coordinate (NaN-free) over the ticks.
@@ -235,14 +44,6 @@ std::vector<double> AgentCoord(const RunSeries& s, int agent, int axis) {
   std::vector<double> v(s.num_ticks);
   for (int k = 0; k < s.num_ticks; ++k) v[k] = s.Position(k, agent)[axis];
   return v;
-}
-
-void Cross(cairo_t* cr, double x, double y, double r) {
-  cairo_move_to(cr, x - r, y - r);
-  cairo_line_to(cr, x + r, y + r);
-  cairo_move_to(cr, x - r, y + r);
-  cairo_line_to(cr, x + r, y - r);
-  cairo_stroke(cr);
 }
 
 std::vector<std::string> AgentLabels(const RunRecord& r) {
@@ -318,15 +119,7 @@ void DrawTopView(cairo_t* cr, double w, double h, const RunRecord& r, const RunS
   cairo_rectangle(cr, ax.left, ax.top, ax.width, ax.height);
   cairo_clip(cr);
   for (const Polytope& o : r.obstacles) {
-    const auto hull = HullXy(o.vertices());
-    for (size_t i = 0; i < hull.size(); ++i) {
-      if (i == 0) {
-        cairo_move_to(cr, ax.X(hull[i].x()), ax.Y(hull[i].y()));
-      } else {
-        cairo_line_to(cr, ax.X(hull[i].x()), ax.Y(hull[i].y()));
-      }
-    }
-    cairo_close_path(cr);
+    PolygonPath(ax, HullXy(o.vertices()));
     cairo_set_source_rgba(cr, 0.45, 0.5, 0.58, 0.55);
     cairo_fill_preserve(cr);
     cairo_set_source_rgb(cr, 0.25, 0.28, 0.33);
@@ -346,15 +139,7 @@ void DrawTopView(cairo_t* cr, double w, double h, const RunRecord& r, const RunS
     if (o.shape == MovingObstacleSpec::Shape::kSphere) {
       cairo_arc(cr, ax.X(p.x()), ax.Y(p.y()), std::max(1.5, o.radius * scale), 0, 2 * kPi);
     } else {
-      const auto hull = HullXy(o.body.Translated(p).vertices());
-      for (size_t i = 0; i < hull.size(); ++i) {
-        if (i == 0) {
-          cairo_move_to(cr, ax.X(hull[i].x()), ax.Y(hull[i].y()));
-        } else {
-          cairo_line_to(cr, ax.X(hull[i].x()), ax.Y(hull[i].y()));
-        }
-      }
-      cairo_close_path(cr);
+      PolygonPath(ax, HullXy(o.body.Translated(p).vertices()));
     }
     SetColor(cr, kMovingObstacleColor, 0.3);
     cairo_fill(cr);
@@ -740,6 +525,17 @@ void DrawSolveHistogram(cairo_t* cr, double w, double h, const RunRecord& r, con
 
 using DrawFn = std::function<void(cairo_t*, double, double, const RunRecord&, const RunSeries&)>;
 
+// Destroys `surface` (written to `path` with `status`) and adds `path` to `written`, or throws
+// when writing failed.
+void CloseFile(cairo_status_t status, cairo_surface_t* surface, const std::string& path,
+               std::vector<std::string>* written) {
+  cairo_surface_destroy(surface);
+  if (status != CAIRO_STATUS_SUCCESS) {
+    throw std::runtime_error("cannot write " + path + ": " + cairo_status_to_string(status));
+  }
+  written->push_back(path);
+}
+
 void WriteOne(const std::string& stem, const DrawFn& draw, const RunRecord& r, const RunSeries& s,
               const FigureOptions& o, std::vector<std::string>* written) {
   auto paint = [&](cairo_t* cr) {
@@ -754,12 +550,7 @@ void WriteOne(const std::string& stem, const DrawFn& draw, const RunRecord& r, c
     paint(cr);
     cairo_destroy(cr);
     cairo_surface_finish(surface);
-    const cairo_status_t status = cairo_surface_status(surface);
-    cairo_surface_destroy(surface);
-    if (status != CAIRO_STATUS_SUCCESS) {
-      throw std::runtime_error("cannot write " + path + ": " + cairo_status_to_string(status));
-    }
-    written->push_back(path);
+    CloseFile(cairo_surface_status(surface), surface, path, written);
   }
   if (o.png) {
     const std::string path = stem + ".png";
@@ -770,12 +561,7 @@ void WriteOne(const std::string& stem, const DrawFn& draw, const RunRecord& r, c
     cairo_scale(cr, o.png_scale, o.png_scale);
     paint(cr);
     cairo_destroy(cr);
-    const cairo_status_t status = cairo_surface_write_to_png(surface, path.c_str());
-    cairo_surface_destroy(surface);
-    if (status != CAIRO_STATUS_SUCCESS) {
-      throw std::runtime_error("cannot write " + path + ": " + cairo_status_to_string(status));
-    }
-    written->push_back(path);
+    CloseFile(cairo_surface_write_to_png(surface, path.c_str()), surface, path, written);
   }
 }
 

@@ -8,6 +8,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 #include "swarmpc/io/run_output.h"
 #include "swarmpc/io/run_record.h"
@@ -82,6 +84,17 @@ std::string Slurp(const fs::path& p) {
   return s.str();
 }
 
+// The message of the error ReadRunRecord(dir) throws ("" and a test failure when it does not).
+std::string ReadRunRecordError(const fs::path& dir) {
+  try {
+    ReadRunRecord(dir.string());
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "ReadRunRecord(" << dir << ") did not throw";
+  return "";
+}
+
 TEST(RunSeriesTest, ClearancesSpeedsAndSaturationAtEachTick) {
   const Fixture f = MakeFixture();
   const RunSeries s = ComputeRunSeries(MakeRunRecord(f.scenario, f.result));
@@ -121,13 +134,8 @@ TEST(RunRecordTest, RoundTripsThroughTheRunFiles) {
 }
 
 TEST(RunRecordTest, MissingFileNamesTheFile) {
-  const fs::path dir = TempDir("missing");
-  try {
-    ReadRunRecord(dir.string());
-    FAIL() << "no exception";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("metrics.json"), std::string::npos) << e.what();
-  }
+  const std::string error = ReadRunRecordError(TempDir("missing"));
+  EXPECT_NE(error.find("metrics.json"), std::string::npos) << error;
 }
 
 TEST(FiguresTest, WritesEverySvgAndPngAtTheRequestedSize) {
@@ -408,12 +416,8 @@ TEST(MovingObstacleOutputTest, PolytopeBodyRoundTripsAboutItsReferencePoint) {
     std::ofstream out(dir / "moving_obstacles.csv", std::ios::app);
     out << "2,0,barrel,0,0,0,0,0,0\n";
   }
-  try {
-    ReadRunRecord(dir.string());
-    FAIL() << "no exception";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("moving_obstacles.csv:22"), std::string::npos) << e.what();
-  }
+  const std::string error = ReadRunRecordError(dir);
+  EXPECT_NE(error.find("moving_obstacles.csv:22"), std::string::npos) << error;
 }
 
 TEST(RunRecordTest, RunnerRecordsPredictedHorizonsAndTickTimes) {

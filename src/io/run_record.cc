@@ -5,11 +5,17 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <initializer_list>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <ostream>
 #include <sstream>
 #include <stdexcept>
+#include <string>
 #include <string_view>
+#include <utility>
 
 namespace swarmpc {
 namespace {
@@ -23,28 +29,33 @@ Vec3 ToVec(const json& j) {
   return Vec3(j.at(0).get<double>(), j.at(1).get<double>(), j.at(2).get<double>());
 }
 
-const char* ShapeName(SafetyShape::Type t) {
-  switch (t) {
-    case SafetyShape::Type::kSphere:
-      return "sphere";
-    case SafetyShape::Type::kEllipsoid:
-      return "ellipsoid";
-    case SafetyShape::Type::kPrism:
-      return "prism";
+// The names run.json gives the safety shapes and the deviation models.
+template <class Enum>
+using NameTable = std::initializer_list<std::pair<Enum, const char*>>;
+constexpr NameTable<SafetyShape::Type> kShapeNames = {{SafetyShape::Type::kSphere, "sphere"},
+                                                      {SafetyShape::Type::kEllipsoid, "ellipsoid"},
+                                                      {SafetyShape::Type::kPrism, "prism"}};
+constexpr NameTable<MovingObstacleSpec::Deviation> kDeviationNames = {
+    {MovingObstacleSpec::Deviation::kNone, "none"},
+    {MovingObstacleSpec::Deviation::kRandomWalk, "random-walk"},
+    {MovingObstacleSpec::Deviation::kOrnsteinUhlenbeck, "ou"}};
+
+template <class Enum>
+const char* NameOf(NameTable<Enum> names, Enum value) {
+  for (const auto& [v, name] : names) {
+    if (v == value) return name;
   }
-  return "sphere";
+  throw std::logic_error("run record: an enumerator without a name (" +
+                         std::to_string(static_cast<int>(value)) + ")");
 }
 
-const char* DeviationName(MovingObstacleSpec::Deviation d) {
-  switch (d) {
-    case MovingObstacleSpec::Deviation::kNone:
-      return "none";
-    case MovingObstacleSpec::Deviation::kRandomWalk:
-      return "random-walk";
-    case MovingObstacleSpec::Deviation::kOrnsteinUhlenbeck:
-      return "ou";
+// The value named `name`, or none.
+template <class Enum>
+std::optional<Enum> ValueOf(NameTable<Enum> names, const std::string& name) {
+  for (const auto& [v, n] : names) {
+    if (name == n) return v;
   }
-  return "ou";
+  return std::nullopt;
 }
 
 // A polytope as run.json writes it: {p : A p <= b}, its vertices and faces.
@@ -71,6 +82,14 @@ Polytope PolytopeFromJson(const json& o, const std::string& what) {
   auto p = Polytope::FromHalfspaces(a, b, &error);
   if (!p) throw std::runtime_error(what + ": " + error);
   return *p;
+}
+
+// Writes `path` with `write`; throws naming the file when it cannot be opened or written.
+void WriteTextFile(const std::string& path, const std::function<void(std::ostream&)>& write) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("cannot write " + path);
+  write(out);
+  if (!out) throw std::runtime_error("error writing " + path);
 }
 
 std::string ReadFile(const fs::path& path) {
@@ -217,7 +236,7 @@ void WriteRunJson(const std::string& path, const RunRecord& r) {
     if (!sphere) entry["body"] = PolytopeJson(o.body);
     entry["path"] = path;
     entry["speed_m_s"] = o.speed;
-    entry["deviation"] = {{"model", DeviationName(o.deviation)},
+    entry["deviation"] = {{"model", NameOf(kDeviationNames, o.deviation)},
                           {"sigma", o.sigma},
                           {"time_constant_s", o.time_constant},
                           {"planar", o.planar}};
@@ -229,7 +248,7 @@ void WriteRunJson(const std::string& path, const RunRecord& r) {
                 {"moving_obstacles", moving}};
   json agents = json::array();
   for (const RunRecordAgent& a : r.agents) {
-    json shape = {{"type", ShapeName(a.shape.type)}};
+    json shape = {{"type", NameOf(kShapeNames, a.shape.type)}};
     switch (a.shape.type) {
       case SafetyShape::Type::kSphere:
         shape["radius_m"] = a.shape.radii.x();
@@ -260,40 +279,35 @@ void WriteRunJson(const std::string& path, const RunRecord& r) {
                 {"step_wall_ms", wall},
                 {"solve_ms", solves},
                 {"solver_failures", failures}};
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot write " + path);
-  out << j.dump(1) << "\n";
-  if (!out) throw std::runtime_error("error writing " + path);
+  WriteTextFile(path, [&](std::ostream& out) { out << j.dump(1) << "\n"; });
 }
 
 void WritePredictionsCsv(const std::string& path, const RunRecord& r) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot write " + path);
-  out << "time,agent,step,x,y,z\n";
-  out.precision(9);
-  for (const TrajectorySample& s : r.samples) {
-    const std::string& name = r.agents.at(s.agent).name;
-    for (size_t k = 0; k < s.predicted_positions.size(); ++k) {
-      const Vec3& p = s.predicted_positions[k];
-      out << s.time << ',' << name << ',' << (k + 1) << ',' << p.x() << ',' << p.y() << ',' << p.z()
-          << '\n';
+  WriteTextFile(path, [&](std::ostream& out) {
+    out << "time,agent,step,x,y,z\n";
+    out.precision(9);
+    for (const TrajectorySample& s : r.samples) {
+      const std::string& name = r.agents.at(s.agent).name;
+      for (size_t k = 0; k < s.predicted_positions.size(); ++k) {
+        const Vec3& p = s.predicted_positions[k];
+        out << s.time << ',' << name << ',' << (k + 1) << ',' << p.x() << ',' << p.y() << ','
+            << p.z() << '\n';
+      }
     }
-  }
-  if (!out) throw std::runtime_error("error writing " + path);
+  });
 }
 
 void WriteMovingObstaclesCsv(const std::string& path, const RunRecord& r) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot write " + path);
-  out << "time_s,obstacle,name,x,y,z,vx,vy,vz\n";
-  out.precision(9);
-  for (const MovingObstacleSample& s : r.moving_samples) {
-    const Vec3 &p = s.position, &v = s.velocity;
-    out << s.time << ',' << s.obstacle << ',' << r.moving_obstacles.at(s.obstacle).name << ','
-        << p.x() << ',' << p.y() << ',' << p.z() << ',' << v.x() << ',' << v.y() << ',' << v.z()
-        << '\n';
-  }
-  if (!out) throw std::runtime_error("error writing " + path);
+  WriteTextFile(path, [&](std::ostream& out) {
+    out << "time_s,obstacle,name,x,y,z,vx,vy,vz\n";
+    out.precision(9);
+    for (const MovingObstacleSample& s : r.moving_samples) {
+      const Vec3 &p = s.position, &v = s.velocity;
+      out << s.time << ',' << s.obstacle << ',' << r.moving_obstacles.at(s.obstacle).name << ','
+          << p.x() << ',' << p.y() << ',' << p.z() << ',' << v.x() << ',' << v.y() << ',' << v.z()
+          << '\n';
+    }
+  });
 }
 
 RunRecord ReadRunRecord(const std::string& directory) {
@@ -344,17 +358,14 @@ RunRecord ReadRunRecord(const std::string& directory) {
       for (const json& p : o.at("path")) m.path.push_back(ToVec(p));
       m.speed = o.value("speed_m_s", m.speed);
       if (const auto d = o.find("deviation"); d != o.end()) {
-        const std::string model = d->value("model", std::string(DeviationName(m.deviation)));
-        if (model == "none") {
-          m.deviation = MovingObstacleSpec::Deviation::kNone;
-        } else if (model == "random-walk") {
-          m.deviation = MovingObstacleSpec::Deviation::kRandomWalk;
-        } else if (model == "ou") {
-          m.deviation = MovingObstacleSpec::Deviation::kOrnsteinUhlenbeck;
-        } else {
+        const std::string model =
+            d->value("model", std::string(NameOf(kDeviationNames, m.deviation)));
+        const auto deviation = ValueOf(kDeviationNames, model);
+        if (!deviation) {
           throw std::runtime_error("moving obstacle " + m.name + ": unknown deviation model '" +
                                    model + "'");
         }
+        m.deviation = *deviation;
         m.sigma = d->value("sigma", m.sigma);
         m.time_constant = d->value("time_constant_s", m.time_constant);
         m.planar = d->value("planar", m.planar);

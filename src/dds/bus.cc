@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <map>
 #include <memory>
@@ -208,32 +209,57 @@ Participant::~Participant() {
 
 int Participant::domain() const { return impl_->domain; }
 
-// ---- Writer -------------------------------------------------------------------------------------
+// ---- Writer and Reader --------------------------------------------------------------------------
+
+namespace {
+
+// A topic and its writer or reader, deleted with it.
+struct Endpoint {
+  std::string topic_name;
+  dds_entity_t topic = 0, entity = 0;
+  ~Endpoint() {
+    DeleteEntity(entity);
+    DeleteEntity(topic);
+  }
+  // Creates topic `topic` of `type` in `participant` and then a writer or (`writer` false) a
+  // reader on it with `qos`; throws DdsError naming the call that failed.
+  void Open(Participant& participant, const dds_topic_descriptor_t* type, const std::string& topic,
+            const TopicQos& qos, bool writer) {
+    t_last_cyclone_error.clear();
+    topic_name = topic;
+    const QosPtr q = TopicEndpointQos(qos, writer, topic);
+    const dds_entity_t pp = participant.impl().participant;
+    this->topic = Check(dds_create_topic(pp, type, topic.c_str(), nullptr, nullptr),
+                        "dds_create_topic(" + topic + ")");
+    entity = writer ? Check(dds_create_writer(pp, this->topic, q.get(), nullptr),
+                            "dds_create_writer(" + topic + ")")
+                    : Check(dds_create_reader(pp, this->topic, q.get(), nullptr),
+                            "dds_create_reader(" + topic + ")");
+  }
+};
+
+// The count `count` of `entity`'s status read by `get`; 0 when the entity is gone.
+template <class Status>
+int StatusCount(dds_entity_t entity, dds_return_t (*get)(dds_entity_t, Status*),
+                std::uint32_t Status::*count) {
+  Status status;
+  if (get(entity, &status) < 0) return 0;
+  return static_cast<int>(status.*count);
+}
+
+}  // namespace
 
 template <class Msg>
 struct Writer<Msg>::Impl {
-  std::string topic_name;
-  dds_entity_t topic = 0, writer = 0;
   typename wire::Wire<Msg>::Encoder encoder;
   std::string last_error;
-  ~Impl() {
-    DeleteEntity(writer);
-    DeleteEntity(topic);
-  }
+  Endpoint endpoint;  // deleted first
 };
 
 template <class Msg>
 Writer<Msg>::Writer(Participant& participant, const std::string& topic, const TopicQos& qos)
     : impl_(std::make_unique<Impl>()) {
-  t_last_cyclone_error.clear();
-  impl_->topic_name = topic;
-  const QosPtr q = TopicEndpointQos(qos, /*writer=*/true, topic);
-  const dds_entity_t pp = participant.impl().participant;
-  impl_->topic =
-      Check(dds_create_topic(pp, wire::Wire<Msg>::Descriptor(), topic.c_str(), nullptr, nullptr),
-            "dds_create_topic(" + topic + ")");
-  impl_->writer = Check(dds_create_writer(pp, impl_->topic, q.get(), nullptr),
-                        "dds_create_writer(" + topic + ")");
+  impl_->endpoint.Open(participant, wire::Wire<Msg>::Descriptor(), topic, qos, /*writer=*/true);
 }
 
 template <class Msg>
@@ -243,28 +269,27 @@ template <class Msg>
 bool Writer<Msg>::Write(const Msg& msg) {
   try {
     const auto& sample = impl_->encoder.Encode(msg);
-    const dds_return_t rc = dds_write(impl_->writer, &sample);
+    const dds_return_t rc = dds_write(impl_->endpoint.entity, &sample);
     if (rc < 0) {
-      impl_->last_error = "dds_write(" + impl_->topic_name + "): " + dds_strretcode(rc);
+      impl_->last_error = "dds_write(" + impl_->endpoint.topic_name + "): " + dds_strretcode(rc);
       return false;
     }
     return true;
   } catch (const std::exception& e) {  // out of memory in the encoder's buffers
-    impl_->last_error = "Write(" + impl_->topic_name + "): " + e.what();
+    impl_->last_error = "Write(" + impl_->endpoint.topic_name + "): " + e.what();
     return false;
   }
 }
 
 template <class Msg>
 int Writer<Msg>::matched_readers() const {
-  dds_publication_matched_status_t status;
-  if (dds_get_publication_matched_status(impl_->writer, &status) < 0) return 0;
-  return static_cast<int>(status.current_count);
+  return StatusCount(impl_->endpoint.entity, &dds_get_publication_matched_status,
+                     &dds_publication_matched_status_t::current_count);
 }
 
 template <class Msg>
 const std::string& Writer<Msg>::topic() const {
-  return impl_->topic_name;
+  return impl_->endpoint.topic_name;
 }
 
 template <class Msg>
@@ -272,34 +297,20 @@ const std::string& Writer<Msg>::last_error() const {
   return impl_->last_error;
 }
 
-// ---- Reader -------------------------------------------------------------------------------------
-
 template <class Msg>
 struct Reader<Msg>::Impl {
-  std::string topic_name, expected_name;
-  dds_entity_t topic = 0, reader = 0;
+  std::string expected_name;
   long rejected = 0;
   std::string last_rejection;
-  ~Impl() {
-    DeleteEntity(reader);
-    DeleteEntity(topic);
-  }
+  Endpoint endpoint;  // deleted first
 };
 
 template <class Msg>
 Reader<Msg>::Reader(Participant& participant, const std::string& topic, std::string expected_name,
                     const TopicQos& qos)
     : impl_(std::make_unique<Impl>()) {
-  t_last_cyclone_error.clear();
-  impl_->topic_name = topic;
   impl_->expected_name = std::move(expected_name);
-  const QosPtr q = TopicEndpointQos(qos, /*writer=*/false, topic);
-  const dds_entity_t pp = participant.impl().participant;
-  impl_->topic =
-      Check(dds_create_topic(pp, wire::Wire<Msg>::Descriptor(), topic.c_str(), nullptr, nullptr),
-            "dds_create_topic(" + topic + ")");
-  impl_->reader = Check(dds_create_reader(pp, impl_->topic, q.get(), nullptr),
-                        "dds_create_reader(" + topic + ")");
+  impl_->endpoint.Open(participant, wire::Wire<Msg>::Descriptor(), topic, qos, /*writer=*/false);
 }
 
 template <class Msg>
@@ -315,7 +326,7 @@ int Reader<Msg>::Take(std::vector<Msg>* out) {
   int taken = 0;
   for (;;) {
     samples[0] = nullptr;  // loan the samples from Cyclone
-    const dds_return_t n = dds_take(impl_->reader, samples, infos, kBatch, kBatch);
+    const dds_return_t n = dds_take(impl_->endpoint.entity, samples, infos, kBatch, kBatch);
     if (n <= 0) break;  // nothing more (or the reader is gone: Take never throws)
     for (int i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;  // dispose / unregister: no sample
@@ -323,30 +334,35 @@ int Reader<Msg>::Take(std::vector<Msg>* out) {
         Msg msg;
         std::string why;
         const auto& sample = *static_cast<const typename Wire::Sample*>(samples[i]);
-        if (!Wire::Decode(sample, &msg, &why)) {
+        if (!wire::Decode(sample, &msg, &why)) {
           ++impl_->rejected;
-          impl_->last_rejection = impl_->topic_name + ": " + why;
+          impl_->last_rejection = impl_->endpoint.topic_name + ": " + why;
           continue;
         }
         const std::string& name = Wire::Name(msg);
         if (!impl_->expected_name.empty() && *Wire::kNameKind != '\0' &&
             name != impl_->expected_name) {
           ++impl_->rejected;
-          impl_->last_rejection = impl_->topic_name + ": " + Wire::kNameKind + " '" + name +
-                                  "' on the topic of '" + impl_->expected_name + "'";
+          impl_->last_rejection = impl_->endpoint.topic_name + ": " + Wire::kNameKind + " '" +
+                                  name + "' on the topic of '" + impl_->expected_name + "'";
           continue;
         }
         out->push_back(std::move(msg));
         ++taken;
       } catch (const std::exception& e) {  // out of memory converting: the sample is lost
         ++impl_->rejected;
-        impl_->last_rejection = impl_->topic_name + ": " + e.what();
+        impl_->last_rejection = impl_->endpoint.topic_name + ": " + e.what();
       }
     }
-    (void)dds_return_loan(impl_->reader, samples, n);
+    (void)dds_return_loan(impl_->endpoint.entity, samples, n);
     if (n < kBatch) break;
   }
   return taken;
+}
+
+template <class Msg>
+const std::string& Reader<Msg>::topic() const {
+  return impl_->endpoint.topic_name;
 }
 
 template <class Msg>
@@ -361,21 +377,14 @@ const std::string& Reader<Msg>::last_rejection() const {
 
 template <class Msg>
 int Reader<Msg>::matched_writers() const {
-  dds_subscription_matched_status_t status;
-  if (dds_get_subscription_matched_status(impl_->reader, &status) < 0) return 0;
-  return static_cast<int>(status.current_count);
+  return StatusCount(impl_->endpoint.entity, &dds_get_subscription_matched_status,
+                     &dds_subscription_matched_status_t::current_count);
 }
 
 template <class Msg>
 int Reader<Msg>::alive_writers() const {
-  dds_liveliness_changed_status_t status;
-  if (dds_get_liveliness_changed_status(impl_->reader, &status) < 0) return 0;
-  return static_cast<int>(status.alive_count);
-}
-
-template <class Msg>
-const std::string& Reader<Msg>::topic() const {
-  return impl_->topic_name;
+  return StatusCount(impl_->endpoint.entity, &dds_get_liveliness_changed_status,
+                     &dds_liveliness_changed_status_t::alive_count);
 }
 
 // ---- WaitSet ------------------------------------------------------------------------------------
@@ -405,7 +414,7 @@ template <class Msg>
 void WaitSet::Attach(Reader<Msg>& reader) {
   t_last_cyclone_error.clear();
   const dds_entity_t condition =
-      Check(dds_create_readcondition(reader.impl().reader, DDS_ANY_STATE),
+      Check(dds_create_readcondition(reader.impl().endpoint.entity, DDS_ANY_STATE),
             "dds_create_readcondition(" + reader.topic() + ")");
   impl_->conditions.push_back(condition);
   Check(dds_waitset_attach(impl_->waitset, condition, condition), "dds_waitset_attach",
@@ -433,7 +442,7 @@ namespace wire {
 
 template <class Msg>
 dds_entity_t ReaderEntity(Reader<Msg>& reader) {
-  return reader.impl().reader;
+  return reader.impl().endpoint.entity;
 }
 
 dds_entity_t ParticipantEntity(Participant& participant) { return participant.impl().participant; }

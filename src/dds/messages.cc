@@ -152,24 +152,19 @@ double Seconds(const builtin_interfaces_msg_dds__Duration_& d) { return d.sec + 
 
 // ---- DroneStateMsg <-> swarmpc_msgs/DroneState --------------------------------------------------
 
-const dds_topic_descriptor_t* Wire<DroneStateMsg>::Descriptor() {
-  return &swarmpc_msgs_msg_dds__DroneState__desc;
-}
-
-const Wire<DroneStateMsg>::Sample& Wire<DroneStateMsg>::Encoder::Encode(const DroneStateMsg& msg) {
-  sample_.header.stamp = ToWire(msg.stamp);
-  sample_.header.frame_id = Chars(kWorld);
-  sample_.child_frame_id = Chars(msg.drone);
+void Encode(const DroneStateMsg& msg, NoBuffers*, swarmpc_msgs_msg_dds__DroneState_* sample) {
+  sample->header.stamp = ToWire(msg.stamp);
+  sample->header.frame_id = Chars(kWorld);
+  sample->child_frame_id = Chars(msg.drone);
   for (int i = 0; i < 3; ++i) {
-    sample_.position[i] = msg.x[kX + i];
-    sample_.velocity[i] = msg.x[kVx + i];
-    sample_.euler_zxy[i] = msg.x[kRoll + i];
-    sample_.body_rates[i] = msg.x[kP + i];
+    sample->position[i] = msg.x[kX + i];
+    sample->velocity[i] = msg.x[kVx + i];
+    sample->euler_zxy[i] = msg.x[kRoll + i];
+    sample->body_rates[i] = msg.x[kP + i];
   }
-  return sample_;
 }
 
-bool Wire<DroneStateMsg>::Decode(const Sample& s, DroneStateMsg* msg, std::string* why) {
+bool Decode(const swarmpc_msgs_msg_dds__DroneState_& s, DroneStateMsg* msg, std::string* why) {
   if (!FromWire(s.header.stamp, "header.stamp", &msg->stamp, why) ||
       !Finite3(s.position, "position", why) || !Finite3(s.velocity, "velocity", why) ||
       !Finite3(s.euler_zxy, "euler_zxy", why) || !Finite3(s.body_rates, "body_rates", why)) {
@@ -187,29 +182,24 @@ bool Wire<DroneStateMsg>::Decode(const Sample& s, DroneStateMsg* msg, std::strin
 
 // ---- OdometryMsg <-> nav_msgs/Odometry (body-frame twist, REP 105) ------------------------------
 
-const dds_topic_descriptor_t* Wire<OdometryMsg>::Descriptor() {
-  return &nav_msgs_msg_dds__Odometry__desc;
-}
-
-const Wire<OdometryMsg>::Sample& Wire<OdometryMsg>::Encoder::Encode(const OdometryMsg& msg) {
+void Encode(const OdometryMsg& msg, FrameBuffer* buffers, nav_msgs_msg_dds__Odometry_* sample) {
   const State& x = msg.x;
   // (2.1): body → world, R = Rz(ψ) Rx(φ) Ry(θ), the simulator's convention.
   const Mat3 r = RotationZXY(x[kRoll], x[kPitch], x[kYaw]);
   Eigen::Quaterniond q(r);
   if (q.w() < 0.0) q.coeffs() = -q.coeffs();  // the same rotation, w ≥ 0
   const Vec3 v_body = r.transpose() * Velocity(x);
-  child_frame_.assign(msg.drone).append(kBaseLink);
-  sample_.header.stamp = ToWire(msg.stamp);
-  sample_.header.frame_id = Chars(kWorld);
-  sample_.child_frame_id = Chars(child_frame_);
-  sample_.pose.pose.position = {x[kX], x[kY], x[kZ]};
-  sample_.pose.pose.orientation = {q.x(), q.y(), q.z(), q.w()};
-  sample_.twist.twist.linear = {v_body.x(), v_body.y(), v_body.z()};
-  sample_.twist.twist.angular = {x[kP], x[kQ], x[kR]};
-  return sample_;
+  buffers->frame.assign(msg.drone).append(kBaseLink);
+  sample->header.stamp = ToWire(msg.stamp);
+  sample->header.frame_id = Chars(kWorld);
+  sample->child_frame_id = Chars(buffers->frame);
+  sample->pose.pose.position = {x[kX], x[kY], x[kZ]};
+  sample->pose.pose.orientation = {q.x(), q.y(), q.z(), q.w()};
+  sample->twist.twist.linear = {v_body.x(), v_body.y(), v_body.z()};
+  sample->twist.twist.angular = {x[kP], x[kQ], x[kR]};
 }
 
-bool Wire<OdometryMsg>::Decode(const Sample& s, OdometryMsg* msg, std::string* why) {
+bool Decode(const nav_msgs_msg_dds__Odometry_& s, OdometryMsg* msg, std::string* why) {
   Eigen::Quaterniond q;
   if (!FromWire(s.header.stamp, "header.stamp", &msg->stamp, why) ||
       !FiniteXyz(s.pose.pose.position, "pose.pose.position", why) ||
@@ -233,20 +223,16 @@ bool Wire<OdometryMsg>::Decode(const Sample& s, OdometryMsg* msg, std::string* w
 
 // ---- CommandMsg <-> geometry_msgs/WrenchStamped -------------------------------------------------
 
-const dds_topic_descriptor_t* Wire<CommandMsg>::Descriptor() {
-  return &geometry_msgs_msg_dds__WrenchStamped__desc;
+void Encode(const CommandMsg& msg, FrameBuffer* buffers,
+            geometry_msgs_msg_dds__WrenchStamped_* sample) {
+  buffers->frame.assign(msg.drone).append(kBaseLink);
+  sample->header.stamp = ToWire(msg.stamp);
+  sample->header.frame_id = Chars(buffers->frame);
+  sample->wrench.force = {0.0, 0.0, msg.u[0]};
+  sample->wrench.torque = {msg.u[1], msg.u[2], msg.u[3]};
 }
 
-const Wire<CommandMsg>::Sample& Wire<CommandMsg>::Encoder::Encode(const CommandMsg& msg) {
-  frame_.assign(msg.drone).append(kBaseLink);
-  sample_.header.stamp = ToWire(msg.stamp);
-  sample_.header.frame_id = Chars(frame_);
-  sample_.wrench.force = {0.0, 0.0, msg.u[0]};
-  sample_.wrench.torque = {msg.u[1], msg.u[2], msg.u[3]};
-  return sample_;
-}
-
-bool Wire<CommandMsg>::Decode(const Sample& s, CommandMsg* msg, std::string* why) {
+bool Decode(const geometry_msgs_msg_dds__WrenchStamped_& s, CommandMsg* msg, std::string* why) {
   if (!FromWire(s.header.stamp, "header.stamp", &msg->stamp, why) ||
       !FiniteXyz(s.wrench.force, "wrench.force", why) ||
       !FiniteXyz(s.wrench.torque, "wrench.torque", why)) {
@@ -265,43 +251,40 @@ bool Wire<CommandMsg>::Decode(const Sample& s, CommandMsg* msg, std::string* why
 
 // ---- PlanMsg <-> trajectory_msgs/MultiDOFJointTrajectory ----------------------------------------
 
-const dds_topic_descriptor_t* Wire<PlanMsg>::Descriptor() {
-  return &trajectory_msgs_msg_dds__MultiDOFJointTrajectory__desc;
-}
-
-const Wire<PlanMsg>::Sample& Wire<PlanMsg>::Encoder::Encode(const PlanMsg& msg) {
+void Encode(const PlanMsg& msg, PlanBuffers* buffers,
+            trajectory_msgs_msg_dds__MultiDOFJointTrajectory_* sample) {
   // A malformed plan (positions and velocities of different lengths) is written as it is, the
   // missing entries as empty sequences: the reader rejects it, which is its job, not the writer's.
   const std::size_t n = std::max(msg.pos.size(), msg.vel.size());
-  points_.resize(n);
-  transforms_.resize(n);
-  velocities_.resize(n);
+  buffers->points.resize(n);
+  buffers->transforms.resize(n);
+  buffers->velocities.resize(n);
   const std::int64_t dt_ns = msg.dt > 0.0 && msg.dt < 1e9 ? std::llround(msg.dt * 1e9) : 0;
   for (std::size_t k = 0; k < n; ++k) {
-    auto& transform = transforms_[k];
-    auto& twist = velocities_[k];
+    auto& transform = buffers->transforms[k];
+    auto& twist = buffers->velocities[k];
     const bool has_pos = k < msg.pos.size(), has_vel = k < msg.vel.size();
     if (has_pos) transform.translation = {msg.pos[k].x(), msg.pos[k].y(), msg.pos[k].z()};
     transform.rotation = {0.0, 0.0, 0.0, 1.0};
     if (has_vel) twist.linear = {msg.vel[k].x(), msg.vel[k].y(), msg.vel[k].z()};
     twist.angular = {0.0, 0.0, 0.0};
-    auto& point = points_[k];
+    auto& point = buffers->points[k];
     const std::uint32_t n_pos = has_pos ? 1 : 0, n_vel = has_vel ? 1 : 0;
     point.transforms = {n_pos, n_pos, &transform, false};
     point.velocities = {n_vel, n_vel, &twist, false};
     point.accelerations = {0, 0, nullptr, false};
     point.time_from_start = PointTime(static_cast<std::int64_t>(k), dt_ns);
   }
-  joint_name_ = Chars(msg.drone);
-  sample_.header.stamp = ToWire(msg.stamp);
-  sample_.header.frame_id = Chars(kWorld);
-  sample_.joint_names = {1, 1, &joint_name_, false};
-  sample_.points = {static_cast<std::uint32_t>(n), static_cast<std::uint32_t>(n), points_.data(),
-                    false};
-  return sample_;
+  buffers->joint_name = Chars(msg.drone);
+  sample->header.stamp = ToWire(msg.stamp);
+  sample->header.frame_id = Chars(kWorld);
+  sample->joint_names = {1, 1, &buffers->joint_name, false};
+  sample->points = {static_cast<std::uint32_t>(n), static_cast<std::uint32_t>(n),
+                    buffers->points.data(), false};
 }
 
-bool Wire<PlanMsg>::Decode(const Sample& s, PlanMsg* msg, std::string* why) {
+bool Decode(const trajectory_msgs_msg_dds__MultiDOFJointTrajectory_& s, PlanMsg* msg,
+            std::string* why) {
   if (!FromWire(s.header.stamp, "header.stamp", &msg->stamp, why)) return false;
   if (s.joint_names._length == 0) {
     *why = "joint_names is empty (it names the drone)";
@@ -362,22 +345,17 @@ bool Wire<PlanMsg>::Decode(const Sample& s, PlanMsg* msg, std::string* why) {
 
 // ---- ObstacleMsg <-> nav_msgs/Odometry ----------------------------------------------------------
 
-const dds_topic_descriptor_t* Wire<ObstacleMsg>::Descriptor() {
-  return &nav_msgs_msg_dds__Odometry__desc;
+void Encode(const ObstacleMsg& msg, NoBuffers*, nav_msgs_msg_dds__Odometry_* sample) {
+  sample->header.stamp = ToWire(msg.stamp);
+  sample->header.frame_id = Chars(kWorld);
+  sample->child_frame_id = Chars(msg.name);
+  sample->pose.pose.position = {msg.position.x(), msg.position.y(), msg.position.z()};
+  sample->pose.pose.orientation = {0.0, 0.0, 0.0, 1.0};
+  sample->twist.twist.linear = {msg.velocity.x(), msg.velocity.y(), msg.velocity.z()};
+  sample->twist.twist.angular = {0.0, 0.0, 0.0};
 }
 
-const Wire<ObstacleMsg>::Sample& Wire<ObstacleMsg>::Encoder::Encode(const ObstacleMsg& msg) {
-  sample_.header.stamp = ToWire(msg.stamp);
-  sample_.header.frame_id = Chars(kWorld);
-  sample_.child_frame_id = Chars(msg.name);
-  sample_.pose.pose.position = {msg.position.x(), msg.position.y(), msg.position.z()};
-  sample_.pose.pose.orientation = {0.0, 0.0, 0.0, 1.0};
-  sample_.twist.twist.linear = {msg.velocity.x(), msg.velocity.y(), msg.velocity.z()};
-  sample_.twist.twist.angular = {0.0, 0.0, 0.0};
-  return sample_;
-}
-
-bool Wire<ObstacleMsg>::Decode(const Sample& s, ObstacleMsg* msg, std::string* why) {
+bool Decode(const nav_msgs_msg_dds__Odometry_& s, ObstacleMsg* msg, std::string* why) {
   Eigen::Quaterniond q;
   if (!FromWire(s.header.stamp, "header.stamp", &msg->stamp, why) ||
       !FiniteXyz(s.pose.pose.position, "pose.pose.position", why) ||
@@ -398,45 +376,31 @@ bool Wire<ObstacleMsg>::Decode(const Sample& s, ObstacleMsg* msg, std::string* w
 
 // ---- ClockMsg <-> rosgraph_msgs/Clock -----------------------------------------------------------
 
-const dds_topic_descriptor_t* Wire<ClockMsg>::Descriptor() {
-  return &rosgraph_msgs_msg_dds__Clock__desc;
+void Encode(const ClockMsg& msg, NoBuffers*, rosgraph_msgs_msg_dds__Clock_* sample) {
+  sample->clock = ToWire(msg.clock);
 }
 
-const Wire<ClockMsg>::Sample& Wire<ClockMsg>::Encoder::Encode(const ClockMsg& msg) {
-  sample_.clock = ToWire(msg.clock);
-  return sample_;
-}
-
-bool Wire<ClockMsg>::Decode(const Sample& s, ClockMsg* msg, std::string* why) {
+bool Decode(const rosgraph_msgs_msg_dds__Clock_& s, ClockMsg* msg, std::string* why) {
   return FromWire(s.clock, "clock", &msg->clock, why);
-}
-
-const std::string& Wire<ClockMsg>::Name(const ClockMsg&) {
-  static const std::string kNone;
-  return kNone;
 }
 
 // ---- StatusMsg <-> diagnostic_msgs/DiagnosticStatus ---------------------------------------------
 
-const dds_topic_descriptor_t* Wire<StatusMsg>::Descriptor() {
-  return &diagnostic_msgs_msg_dds__DiagnosticStatus__desc;
-}
-
-const Wire<StatusMsg>::Sample& Wire<StatusMsg>::Encoder::Encode(const StatusMsg& msg) {
-  values_.resize(msg.values.size());
+void Encode(const StatusMsg& msg, StatusBuffers* buffers,
+            diagnostic_msgs_msg_dds__DiagnosticStatus_* sample) {
+  buffers->values.resize(msg.values.size());
   for (std::size_t i = 0; i < msg.values.size(); ++i) {
-    values_[i] = {Chars(msg.values[i].first), Chars(msg.values[i].second)};
+    buffers->values[i] = {Chars(msg.values[i].first), Chars(msg.values[i].second)};
   }
-  sample_.level = msg.level;
-  sample_.name = Chars(msg.name);
-  sample_.message = Chars(msg.message);
-  sample_.hardware_id = Chars(msg.hardware_id);
-  const auto n = static_cast<std::uint32_t>(values_.size());
-  sample_.values = {n, n, values_.data(), false};
-  return sample_;
+  sample->level = msg.level;
+  sample->name = Chars(msg.name);
+  sample->message = Chars(msg.message);
+  sample->hardware_id = Chars(msg.hardware_id);
+  const auto n = static_cast<std::uint32_t>(buffers->values.size());
+  sample->values = {n, n, buffers->values.data(), false};
 }
 
-bool Wire<StatusMsg>::Decode(const Sample& s, StatusMsg* msg, std::string*) {
+bool Decode(const diagnostic_msgs_msg_dds__DiagnosticStatus_& s, StatusMsg* msg, std::string*) {
   msg->level = s.level;
   msg->name = String(s.name);
   msg->message = String(s.message);

@@ -20,136 +20,121 @@
 
 namespace swarmpc::dds::wire {
 
-/// `Wire<Msg>` for each of the seven messages:
+/// What an encoder keeps besides its sample for the parts of the sample that the message does
+/// not hold itself (the sample points into them): nothing for most messages.
+struct NoBuffers {};
+/// A body frame name "<drone>/base_link".
+struct FrameBuffer {
+  std::string frame;
+};
+/// The points of a plan and the transform and twist each point refers to.
+struct PlanBuffers {
+  std::vector<trajectory_msgs_msg_dds__MultiDOFJointTrajectoryPoint_> points;
+  std::vector<geometry_msgs_msg_dds__Transform_> transforms;
+  std::vector<geometry_msgs_msg_dds__Twist_> velocities;
+  char* joint_name = nullptr;
+};
+/// The key/value pairs of a status.
+struct StatusBuffers {
+  std::vector<diagnostic_msgs_msg_dds__KeyValue_> values;
+};
+
+/// The conversions of messages.cc, one overload per message. `Encode` fills `sample` for `msg`,
+/// pointing into `msg` and `buffers` (valid until the next Encode or until `msg` changes);
+/// `Decode` is false with `why` (the wire field and what is wrong with it) when the sample is not
+/// a valid message.
+void Encode(const DroneStateMsg& msg, NoBuffers*, swarmpc_msgs_msg_dds__DroneState_* sample);
+void Encode(const OdometryMsg& msg, FrameBuffer* buffers, nav_msgs_msg_dds__Odometry_* sample);
+void Encode(const CommandMsg& msg, FrameBuffer* buffers,
+            geometry_msgs_msg_dds__WrenchStamped_* sample);
+void Encode(const PlanMsg& msg, PlanBuffers* buffers,
+            trajectory_msgs_msg_dds__MultiDOFJointTrajectory_* sample);
+void Encode(const ObstacleMsg& msg, NoBuffers*, nav_msgs_msg_dds__Odometry_* sample);
+void Encode(const ClockMsg& msg, NoBuffers*, rosgraph_msgs_msg_dds__Clock_* sample);
+void Encode(const StatusMsg& msg, StatusBuffers* buffers,
+            diagnostic_msgs_msg_dds__DiagnosticStatus_* sample);
+bool Decode(const swarmpc_msgs_msg_dds__DroneState_& sample, DroneStateMsg* msg, std::string* why);
+bool Decode(const nav_msgs_msg_dds__Odometry_& sample, OdometryMsg* msg, std::string* why);
+bool Decode(const geometry_msgs_msg_dds__WrenchStamped_& sample, CommandMsg* msg, std::string* why);
+bool Decode(const trajectory_msgs_msg_dds__MultiDOFJointTrajectory_& sample, PlanMsg* msg,
+            std::string* why);
+bool Decode(const nav_msgs_msg_dds__Odometry_& sample, ObstacleMsg* msg, std::string* why);
+bool Decode(const rosgraph_msgs_msg_dds__Clock_& sample, ClockMsg* msg, std::string* why);
+bool Decode(const diagnostic_msgs_msg_dds__DiagnosticStatus_& sample, StatusMsg* msg,
+            std::string* why);
+
+/// What a reader checks a message's name against: "drone", "obstacle", "process"; "" = no name.
+inline constexpr char kDrone[] = "drone";
+inline constexpr char kObstacle[] = "obstacle";
+inline constexpr char kProcess[] = "process";
+inline constexpr char kNoName[] = "";
+
+/// The wire form of `Msg`:
 ///   `Sample`                the generated C struct;
 ///   `Descriptor()`          its topic descriptor (the ROS 2 type name is `m_typename`);
-///   `kNameKind`             what `Name()` is ("drone", "obstacle", "process"; "" = no name);
+///   `kNameKind`             what `Name()` is;
+///   `Name(msg)`             the member `kName` of `msg`: the drone/obstacle/process the message
+///                           claims to be from ("" for a message without a name);
 ///   `Encoder::Encode(msg)`  the sample for `msg`, pointing into `msg` and the encoder's own
-///                           buffers (valid until the next Encode or until `msg` changes);
-///   `Decode(sample, &msg, &why)`  false with `why` (the wire field and what is wrong with it)
-///                           when the sample is not a valid message;
-///   `Name(msg)`             the drone/obstacle/process the message claims to be from.
+///                           buffers (valid until the next Encode or until `msg` changes).
+template <class Msg, class SampleT, const dds_topic_descriptor_t* kDescriptor,
+          const char* kNameKindT, std::string Msg::*kName, class Buffers = NoBuffers>
+struct WireOf {
+  using Sample = SampleT;
+  static const dds_topic_descriptor_t* Descriptor() { return kDescriptor; }
+  static constexpr const char* kNameKind = kNameKindT;
+  static const std::string& Name([[maybe_unused]] const Msg& msg) {
+    if constexpr (kName == nullptr) {
+      static const std::string kNone;
+      return kNone;
+    } else {
+      return msg.*kName;
+    }
+  }
+  class Encoder {
+   public:
+    const Sample& Encode(const Msg& msg) {
+      wire::Encode(msg, &buffers_, &sample_);
+      return sample_;
+    }
+
+   private:
+    Buffers buffers_;
+    Sample sample_{};
+  };
+};
+
+/// `Wire<Msg>` for each of the seven messages.
 template <class Msg>
 struct Wire;
-
 template <>
-struct Wire<DroneStateMsg> {
-  using Sample = swarmpc_msgs_msg_dds__DroneState_;
-  static const dds_topic_descriptor_t* Descriptor();
-  static constexpr const char* kNameKind = "drone";
-  class Encoder {
-   public:
-    const Sample& Encode(const DroneStateMsg& msg);
-
-   private:
-    Sample sample_{};
-  };
-  static bool Decode(const Sample& sample, DroneStateMsg* msg, std::string* why);
-  static const std::string& Name(const DroneStateMsg& msg) { return msg.drone; }
-};
-
+struct Wire<DroneStateMsg>
+    : WireOf<DroneStateMsg, swarmpc_msgs_msg_dds__DroneState_,
+             &swarmpc_msgs_msg_dds__DroneState__desc, kDrone, &DroneStateMsg::drone> {};
 template <>
-struct Wire<OdometryMsg> {
-  using Sample = nav_msgs_msg_dds__Odometry_;
-  static const dds_topic_descriptor_t* Descriptor();
-  static constexpr const char* kNameKind = "drone";
-  class Encoder {
-   public:
-    const Sample& Encode(const OdometryMsg& msg);
-
-   private:
-    std::string child_frame_;
-    Sample sample_{};
-  };
-  static bool Decode(const Sample& sample, OdometryMsg* msg, std::string* why);
-  static const std::string& Name(const OdometryMsg& msg) { return msg.drone; }
-};
-
+struct Wire<OdometryMsg>
+    : WireOf<OdometryMsg, nav_msgs_msg_dds__Odometry_, &nav_msgs_msg_dds__Odometry__desc, kDrone,
+             &OdometryMsg::drone, FrameBuffer> {};
 template <>
-struct Wire<CommandMsg> {
-  using Sample = geometry_msgs_msg_dds__WrenchStamped_;
-  static const dds_topic_descriptor_t* Descriptor();
-  static constexpr const char* kNameKind = "drone";
-  class Encoder {
-   public:
-    const Sample& Encode(const CommandMsg& msg);
-
-   private:
-    std::string frame_;
-    Sample sample_{};
-  };
-  static bool Decode(const Sample& sample, CommandMsg* msg, std::string* why);
-  static const std::string& Name(const CommandMsg& msg) { return msg.drone; }
+struct Wire<CommandMsg>
+    : WireOf<CommandMsg, geometry_msgs_msg_dds__WrenchStamped_,
+             &geometry_msgs_msg_dds__WrenchStamped__desc, kDrone, &CommandMsg::drone, FrameBuffer> {
 };
-
 template <>
-struct Wire<PlanMsg> {
-  using Sample = trajectory_msgs_msg_dds__MultiDOFJointTrajectory_;
-  static const dds_topic_descriptor_t* Descriptor();
-  static constexpr const char* kNameKind = "drone";
-  class Encoder {
-   public:
-    const Sample& Encode(const PlanMsg& msg);
-
-   private:
-    std::vector<trajectory_msgs_msg_dds__MultiDOFJointTrajectoryPoint_> points_;
-    std::vector<geometry_msgs_msg_dds__Transform_> transforms_;
-    std::vector<geometry_msgs_msg_dds__Twist_> velocities_;
-    char* joint_name_ = nullptr;
-    Sample sample_{};
-  };
-  static bool Decode(const Sample& sample, PlanMsg* msg, std::string* why);
-  static const std::string& Name(const PlanMsg& msg) { return msg.drone; }
-};
-
+struct Wire<PlanMsg> : WireOf<PlanMsg, trajectory_msgs_msg_dds__MultiDOFJointTrajectory_,
+                              &trajectory_msgs_msg_dds__MultiDOFJointTrajectory__desc, kDrone,
+                              &PlanMsg::drone, PlanBuffers> {};
 template <>
-struct Wire<ObstacleMsg> {
-  using Sample = nav_msgs_msg_dds__Odometry_;
-  static const dds_topic_descriptor_t* Descriptor();
-  static constexpr const char* kNameKind = "obstacle";
-  class Encoder {
-   public:
-    const Sample& Encode(const ObstacleMsg& msg);
-
-   private:
-    Sample sample_{};
-  };
-  static bool Decode(const Sample& sample, ObstacleMsg* msg, std::string* why);
-  static const std::string& Name(const ObstacleMsg& msg) { return msg.name; }
-};
-
+struct Wire<ObstacleMsg>
+    : WireOf<ObstacleMsg, nav_msgs_msg_dds__Odometry_, &nav_msgs_msg_dds__Odometry__desc, kObstacle,
+             &ObstacleMsg::name> {};
 template <>
-struct Wire<ClockMsg> {
-  using Sample = rosgraph_msgs_msg_dds__Clock_;
-  static const dds_topic_descriptor_t* Descriptor();
-  static constexpr const char* kNameKind = "";
-  class Encoder {
-   public:
-    const Sample& Encode(const ClockMsg& msg);
-
-   private:
-    Sample sample_{};
-  };
-  static bool Decode(const Sample& sample, ClockMsg* msg, std::string* why);
-  static const std::string& Name(const ClockMsg&);
-};
-
+struct Wire<ClockMsg> : WireOf<ClockMsg, rosgraph_msgs_msg_dds__Clock_,
+                               &rosgraph_msgs_msg_dds__Clock__desc, kNoName, nullptr> {};
 template <>
-struct Wire<StatusMsg> {
-  using Sample = diagnostic_msgs_msg_dds__DiagnosticStatus_;
-  static const dds_topic_descriptor_t* Descriptor();
-  static constexpr const char* kNameKind = "process";
-  class Encoder {
-   public:
-    const Sample& Encode(const StatusMsg& msg);
-
-   private:
-    std::vector<diagnostic_msgs_msg_dds__KeyValue_> values_;
-    Sample sample_{};
-  };
-  static bool Decode(const Sample& sample, StatusMsg* msg, std::string* why);
-  static const std::string& Name(const StatusMsg& msg) { return msg.name; }
-};
+struct Wire<StatusMsg> : WireOf<StatusMsg, diagnostic_msgs_msg_dds__DiagnosticStatus_,
+                                &diagnostic_msgs_msg_dds__DiagnosticStatus__desc, kProcess,
+                                &StatusMsg::name, StatusBuffers> {};
 
 /// The DDS reader entity behind `reader` (tests inspect its topic and QoS).
 template <class Msg>

@@ -189,37 +189,34 @@ AgentResult RunAgent(const Scenario& scenario, const std::string& name,
     }
     return result.sim_finished;
   };
+  // Whether the injected faults lose peer j's message of `kind` stamped at tick t (counted).
+  auto lost_to_faults = [&](int j, MessageKind kind, long t) {
+    const bool lost = faults.loss > 0 && UniformOf(faults.seed, static_cast<std::uint64_t>(j), kind,
+                                                   static_cast<std::uint64_t>(t)) < faults.loss;
+    if (lost) ++result.dropped_by_faults;
+    return lost;
+  };
   // Takes the others' states and plans as they come off the wire, through the injected faults.
   auto receive = [&](WallClock::time_point now, long tick) {
     for (int j = 0; j < n; ++j) {
       if (j == self) continue;
       Peer& p = peers[static_cast<size_t>(j)];
       states_in.clear();
-      p.state->Take(&states_in);
+      result.messages_received += p.state->Take(&states_in);
       for (dds::DroneStateMsg& m : states_in) {
-        ++result.messages_received;
         const long t = TickOf(m.stamp, dt);
         p.state_arrived = std::max(p.state_arrived, t);
         if (t >= tick) p.expected = true;  // it is back
-        if (faults.loss > 0 && UniformOf(faults.seed, static_cast<std::uint64_t>(j), kStateMessage,
-                                         static_cast<std::uint64_t>(t)) < faults.loss) {
-          ++result.dropped_by_faults;
-          continue;
-        }
+        if (lost_to_faults(j, kStateMessage, t)) continue;
         held.push_back({t + delay_ticks, now + Seconds(faults.delay_s), false, j, t, m.x, {}, {}});
       }
       if (!p.plan) continue;
       plans_in.clear();
-      p.plan->Take(&plans_in);
+      result.messages_received += p.plan->Take(&plans_in);
       for (dds::PlanMsg& m : plans_in) {
-        ++result.messages_received;
         const long t = TickOf(m.stamp, dt);
         p.plan_arrived = std::max(p.plan_arrived, t);
-        if (faults.loss > 0 && UniformOf(faults.seed, static_cast<std::uint64_t>(j), kPlanMessage,
-                                         static_cast<std::uint64_t>(t)) < faults.loss) {
-          ++result.dropped_by_faults;
-          continue;
-        }
+        if (lost_to_faults(j, kPlanMessage, t)) continue;
         held.push_back({t + delay_ticks, now + Seconds(faults.delay_s), true, j, t, State::Zero(),
                         std::move(m.pos), std::move(m.vel)});
       }

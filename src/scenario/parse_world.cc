@@ -76,17 +76,6 @@ VehicleParams ParseVehicle(const Context& ctx, const YAML::Node& node, const std
 
 namespace {
 
-const char* KindName(ObstacleSpec::Kind kind) {
-  switch (kind) {
-    case ObstacleSpec::Kind::kBox:
-      return "box";
-    case ObstacleSpec::Kind::kPolytope:
-      return "polytope";
-    case ObstacleSpec::Kind::kHull:
-      return "hull";
-  }
-  return "obstacle";
-}
 
 ObstacleSpec ParseObstacle(const Context& ctx, const YAML::Node& node, const std::string& key) {
   MapReader entry(ctx, node, key, "a mapping with one of box, polytope, hull");
@@ -235,6 +224,18 @@ MovingObstacleSpec ParseMovingObstacle(const Context& ctx, const YAML::Node& nod
 }
 
 }  // namespace
+
+const char* KindName(ObstacleSpec::Kind kind) {
+  switch (kind) {
+    case ObstacleSpec::Kind::kBox:
+      return "box";
+    case ObstacleSpec::Kind::kPolytope:
+      return "polytope";
+    case ObstacleSpec::Kind::kHull:
+      return "hull";
+  }
+  return "obstacle";
+}
 
 WorldSpec ParseWorld(const Context& ctx, const YAML::Node& node) {
   MapReader m(ctx, node, "world");

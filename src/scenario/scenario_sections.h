@@ -17,6 +17,9 @@ VehicleParams ParseVehicle(const Context& ctx, const YAML::Node& node, const std
 /// `world:` — bounds, static obstacles (boxes, polytopes, hulls) and moving obstacles.
 WorldSpec ParseWorld(const Context& ctx, const YAML::Node& node);
 
+/// How an obstacle kind is written in a file ("box", "polytope", "hull").
+const char* KindName(ObstacleSpec::Kind kind);
+
 /// `controller:` — the type and the keys that type accepts.
 ControllerSpec ParseController(const Context& ctx, MapReader m);
 

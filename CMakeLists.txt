@@ -51,8 +51,11 @@ endforeach()
 add_library(swarmpc ${SWARMPC_SOURCES})
 # The structured QP solver's small dense kernels: let GCC reassociate the dot products so it
 # can vectorise them, and fuse multiply-adds (ISO C++ mode turns contraction off; the AVX2
-# kernels need it to emit FMAs). No -ffinite-math-only: the solver tests for inf/NaN.
-set_source_files_properties(src/qp/riccati_qp_solver.cc PROPERTIES
+# kernels need it to emit FMAs). No -ffinite-math-only: the solver tests for inf/NaN. The
+# kernels are headers included by riccati_qp_solver.cc only; the solver's other sources get the
+# same flags so that no part of the solver is compiled with different floating-point rules.
+set_source_files_properties(src/qp/riccati_qp_solver.cc
+                            src/qp/riccati_flops.cc PROPERTIES
   COMPILE_OPTIONS "-fassociative-math;-fno-signed-zeros;-fno-trapping-math;-ffp-contract=fast")
 add_library(swarmpc::swarmpc ALIAS swarmpc)
 target_include_directories(swarmpc PUBLIC

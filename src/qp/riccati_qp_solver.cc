@@ -315,75 +315,55 @@ void Recentre(double mu0, double t_min, Workspace* w) {
   }
 }
 
-}  // namespace
-}  // namespace riccati
+// --- The phases of `Solve`, in the order it runs them. ---
+//
+// They are force-inlined into `Solve` and take the iterate's scales as values, not from the
+// workspace: with reassociation allowed (the flags of this file) GCC's rounding of an
+// expression depends on the code around it, and this way the compiled `Solve` is the one it
+// was as a single block, bit for bit.
+#define SWARMPC_PHASE inline __attribute__((always_inline))
 
-using namespace riccati;
-
-RiccatiQpSolver::RiccatiQpSolver(const RiccatiQpSolverSettings& settings)
-    : settings_(settings), ws_(std::make_unique<Workspace>()) {}
-
-RiccatiQpSolver::~RiccatiQpSolver() = default;
-
-QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options,
-                                 OcpQpSolution* solution) {
-  const riccati::Clock::time_point start = riccati::Clock::now();
-  QpSummary summary;
-  auto finish = [&](QpStatus status, const char* message) {
-    summary.status = status;
-    if (message != nullptr) summary.message = message;
-    summary.solve_time_s = SecondsSince(start);
-    return summary;
-  };
-  if (solution == nullptr) return finish(QpStatus::kNumericalError, "solution is null");
-  {
-    std::string error;
-    if (!options.IsValid(&error)) {
-      summary.message = error;
-      return finish(QpStatus::kNumericalError, nullptr);
-    }
-    if (!qp.IsValid(&error)) {
-      summary.message = "invalid problem: " + error;
-      return finish(QpStatus::kNumericalError, nullptr);
-    }
-  }
-  Workspace& w = *ws_;
-  // Structure: rebuild the workspace only when sizes or bound patterns change.
+/// Rebuilds the workspace (and picks its stages' kernels) only when the structure of `qp`
+/// (sizes, bound and soft patterns) differs from the last solve's, then loads its numbers.
+SWARMPC_PHASE void Prepare(const OcpQp& qp, bool use_avx2, Workspace& w) {
   ComputeSignature(qp, &w.new_signature);
   if (w.new_signature != w.signature) {
-    Setup(qp, settings_.use_avx2 && CpuHasAvx2Fma(), &w);
+    Setup(qp, use_avx2 && CpuHasAvx2Fma(), &w);
     w.signature = w.new_signature;
   }
   LoadData(qp, &w);
-  const int n = qp.horizon();
+}
 
-  // Rows without decision variables (stage 0 when it has no inputs) are constants: a violated
-  // hard one makes the problem infeasible before any iteration.
-  if (w.stages[0].nu == 0) {
-    const Stage& s0 = w.stages[0];
-    RowValues(s0, qp.x0, s0.u, &w.v);
-    double violation = 0.0;
-    for (int j = s0.row_begin; j < s0.row_begin + s0.n_xrows + s0.n_urows + s0.ng; ++j) {
-      const size_t js = static_cast<size_t>(j);
-      if (w.soft[js]) continue;
-      const double scale = std::max(1.0, std::abs(w.v[j]));
-      if (w.has_hi[js] && w.v[j] - w.hi[j] > options.tolerance * scale) {
-        violation = std::max(violation, w.v[j] - w.hi[j]);
-      }
-      if (w.has_lo[js] && w.lo[j] - w.v[j] > options.tolerance * scale) {
-        violation = std::max(violation, w.lo[j] - w.v[j]);
-      }
+/// Rows without decision variables (stage 0 when it has no inputs) are constants: the largest
+/// violation of a hard one beyond `tolerance` (relative to max(1, |value|)), 0 when none.
+SWARMPC_PHASE double ConstantRowViolation(const OcpQp& qp, const QpSolverOptions& options,
+                                          Workspace& w) {
+  const Stage& s0 = w.stages[0];
+  RowValues(s0, qp.x0, s0.u, &w.v);
+  double violation = 0.0;
+  for (int j = s0.row_begin; j < s0.row_begin + s0.n_xrows + s0.n_urows + s0.ng; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    if (w.soft[js]) continue;
+    const double scale = std::max(1.0, std::abs(w.v[j]));
+    if (w.has_hi[js] && w.v[j] - w.hi[j] > options.tolerance * scale) {
+      violation = std::max(violation, w.v[j] - w.hi[j]);
     }
-    if (violation > 0.0) {
-      summary.primal_residual = violation;
-      ShapeSolution(w, solution);
-      solution->x[0] = qp.x0;
-      return finish(QpStatus::kInfeasible, "a hard row of stage 0 (no inputs) is violated by x0");
+    if (w.has_lo[js] && w.lo[j] - w.v[j] > options.tolerance * scale) {
+      violation = std::max(violation, w.lo[j] - w.v[j]);
     }
   }
+  return violation;
+}
 
-  // Starting point: the given solution, else (warm) this solver's previous iterate, else cold.
-  enum class Start { kCold, kGiven, kPrevious };
+enum class Start { kCold, kGiven, kPrevious };
+
+/// Where the iteration starts: the given solution, else (warm) this solver's previous
+/// iterate, else cold. x_0 = qp.x0. Cold: u = 0, x = the rollout of x0, π = 0; slacks at least
+/// t_min inside and multipliers centred at μ0 (see `RiccatiQpSolverSettings`).
+SWARMPC_PHASE void StartPoint(const OcpQp& qp, const QpSolverOptions& options,
+                              const RiccatiQpSolverSettings& settings,
+                              const OcpQpSolution* solution, Workspace& w) {
+  const int n = qp.horizon();
   Start mode = Start::kCold;
   if (options.warm_start) {
     if (Matches(solution->x, w, n + 1, [](const Stage& s) { return s.nx; }) &&
@@ -444,8 +424,8 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
       // Slacks at least t_min inside; multipliers centred at μ0 (z = μ0/t) unless the warm
       // start gives a larger one. Cold: μ0 = t_min = cold_init; warm: μ0 = warm_mu, t_min =
       // warm_push, so the previous active set starts close to the central path.
-      const double t_min = warm ? settings_.warm_push : settings_.cold_init;
-      const double mu0 = warm ? settings_.warm_mu : settings_.cold_init;
+      const double t_min = warm ? settings.warm_push : settings.cold_init;
+      const double mu0 = warm ? settings.warm_mu : settings.cold_init;
       double viol = 0.0;
       if (w.has_hi[js]) viol = std::max(viol, w.v[j] - w.hi[j]);
       if (w.has_lo[js]) viol = std::max(viol, w.lo[j] - w.v[j]);
@@ -457,7 +437,7 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
         const double s_prev = std::max(viol, have_slack ? slack : 0.0);
         zsj = std::max(w.rho[j] * s_prev + w.sig[j] - zu0 - zl0, mu0);
         sj = warm ? std::max(s_prev, mu0 / zsj) : std::max(s_prev, t_min);
-        zsj = warm ? std::max(zsj, mu0 / sj) : settings_.cold_init;
+        zsj = warm ? std::max(zsj, mu0 / sj) : settings.cold_init;
       }
       w.s[j] = sj;
       w.zs[j] = zsj;
@@ -488,106 +468,149 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
                warm_sg ? solution->slack_g[ks][i] : 0.0, warm_sg);
     }
   }
+}
 
-  // No decision variables at all (N = 0): the rows are constants; soft ones take their
-  // violation as slack and the matching multiplier.
-  if (n == 0) {
-    w.primal_res = w.dual_res = w.gap_max = 0.0;
-    for (int j = 0; j < w.num_rows; ++j) {
-      const size_t js = static_cast<size_t>(j);
-      w.zu[j] = w.zl[j] = 0.0;
-      w.s[j] = 0.0;
-      if (!w.soft[js]) continue;
-      const double over = w.has_hi[js] ? w.v[j] - w.hi[j] : 0.0;
-      const double under = w.has_lo[js] ? w.lo[j] - w.v[j] : 0.0;
-      if (over > 0.0) {
-        w.s[j] = over;
-        w.zu[j] = w.rho[j] * over + w.sig[j];
-      } else if (under > 0.0) {
-        w.s[j] = under;
-        w.zl[j] = w.rho[j] * under + w.sig[j];
-      }
+/// No decision variables at all (N = 0): the rows are constants; soft ones take their
+/// violation as slack and the matching multiplier.
+SWARMPC_PHASE void SolveConstantRows(Workspace& w) {
+  w.primal_res = w.dual_res = w.gap_max = 0.0;
+  for (int j = 0; j < w.num_rows; ++j) {
+    const size_t js = static_cast<size_t>(j);
+    w.zu[j] = w.zl[j] = 0.0;
+    w.s[j] = 0.0;
+    if (!w.soft[js]) continue;
+    const double over = w.has_hi[js] ? w.v[j] - w.hi[j] : 0.0;
+    const double under = w.has_lo[js] ? w.lo[j] - w.v[j] : 0.0;
+    if (over > 0.0) {
+      w.s[j] = over;
+      w.zu[j] = w.rho[j] * over + w.sig[j];
+    } else if (under > 0.0) {
+      w.s[j] = under;
+      w.zl[j] = w.rho[j] * under + w.sig[j];
     }
   }
+}
 
-  // Interior-point iterations.
+/// How the iterations ended.
+struct Stop {
   QpStatus status = QpStatus::kMaxIterations;
   const char* message = nullptr;
+};
+
+/// The termination tests on iterate `iter` with finite residuals (tolerance `tol`, primal and
+/// dual scales `ps`, `ds`), in order: converged, iteration limit, time budget, Farkas
+/// certificate of infeasibility. True, with `stop` set, when one ends the iteration.
+SWARMPC_PHASE bool Terminated(const OcpQp& qp, const QpSolverOptions& options, int iter,
+                              Clock::time_point start, double tol, double ps, double ds,
+                              Workspace& w, Stop* stop) {
+#ifdef SWARMPC_RICCATI_TRACE
+  std::fprintf(stderr, "it %2d pres %.2e/%.1e dres %.2e/%.1e gap %.2e/%.1e mu %.2e\n", iter,
+               w.primal_res, 0.5 * tol * ps, w.dual_res, 0.5 * tol * ds, w.gap_max,
+               0.1 * tol * ps * ds, w.mu);
+#endif
+  // A margin below `tolerance` so that the referee's measure (OcpQpKkt::MaxRelative, whose
+  // scales differ slightly from these) is below it too: at most 0.79 of it over the 1800
+  // warm and cold benchmark instances (the margins were 0.5, 0.5 and 0.1 before, which cost
+  // a fifth of an iteration per warm solve for nothing the referee could see).
+  if (w.primal_res <= 0.8 * tol * ps && w.dual_res <= 0.8 * tol * ds &&
+      w.gap_max <= 0.5 * tol * ps * ds) {
+    *stop = {QpStatus::kSolved, nullptr};
+    return true;
+  }
+  if (iter >= options.max_iterations) {
+    *stop = {QpStatus::kMaxIterations, nullptr};
+    return true;
+  }
+  if (options.time_budget_s > 0 && SecondsSince(start) > options.time_budget_s) {
+    *stop = {QpStatus::kTimeBudgetExceeded, nullptr};
+    return true;
+  }
+  // Diverging multipliers with a stalled primal residual: check for a Farkas certificate.
+  if (iter >= 5 && w.primal_res > tol * ps && w.z_max > 1e6 * w.cost_scale &&
+      ProvesInfeasible(qp, &w)) {
+    *stop = {QpStatus::kInfeasible, "hard constraints are inconsistent (Farkas certificate)"};
+    return true;
+  }
+  return false;
+}
+
+/// The Riccati factorisation, retried with stronger relative regularisation before giving up
+/// (a regularised Newton step is still a good direction; the iteration corrects the rest).
+SWARMPC_PHASE bool FactorizeRegularized(const OcpQp& qp, double reg, Workspace& w) {
+  bool factored = Factorize(qp, reg, 0.0, &w);
+  for (double rel = 1e-14; !factored && rel <= 1e-8; rel *= 1e3) {
+    factored = Factorize(qp, reg, rel, &w);
+  }
+  return factored;
+}
+
+/// Predictor and corrector on the factorised system: leaves the direction in the workspace
+/// and returns its step length.
+SWARMPC_PHASE double PredictorCorrector(const OcpQp& qp, const RiccatiQpSolverSettings& settings,
+                                        double tol, double ps, double ds, Workspace& w) {
+  // Predictor (affine scaling): complementarity target 0.
+  const double alpha_aff = std::min(1.0, SolveNewton(qp, 0.0, false, &w));
+  const double mu_aff = MuAfterStep(w, alpha_aff);
+  const double sigma = w.mu > 0 ? std::pow(std::clamp(mu_aff / w.mu, 0.0, 1.0), 3) : 0.0;
+  // Corrector with centring σμ and the second-order term Δt_aff Δz_aff. The target never
+  // drops far below the complementarity the stopping test needs: products driven to ~0
+  // before stationarity has converged leave barrier terms of 1e20 and more, and the Newton
+  // steps lose the accuracy to finish (the iteration stalls).
+  const double target = std::max(sigma * w.mu, 1e-3 * tol * ps * ds);
+  double alpha = std::min(1.0, settings.fraction_to_boundary * SolveNewton(qp, target, true, &w));
+  // Safeguard of the second-order correction: when the corrected step would raise the mean
+  // complementarity, take the plain centred Newton step instead (target max(σ, 0.1)·μ, no
+  // Δt_aff Δz_aff term). Seen on soft rows at their bound, where the row's slack and the soft
+  // slack traded places every other iteration and the iteration cycled for 200 iterations
+  // with primal and dual residuals at rounding level.
+  if (MuAfterStep(w, alpha) > w.mu) {
+    const double centred = std::max(std::max(sigma, 0.1) * w.mu, 1e-3 * tol * ps * ds);
+    alpha = std::min(1.0, settings.fraction_to_boundary * SolveNewton(qp, centred, false, &w));
+  }
+  return alpha;
+}
+
+/// The step of length α on x, u, π and the row iterates.
+SWARMPC_PHASE void TakeStep(int n, double alpha, Workspace& w) {
+  for (int k = 0; k <= n; ++k) {
+    Stage& s = w.stages[static_cast<size_t>(k)];
+    if (k >= 1) s.x += alpha * s.dx;
+    if (k < n) {
+      s.u += alpha * s.du;
+      s.pi += alpha * s.dpi;
+    }
+  }
+  StepRows(w, alpha);
+}
+
+/// Mehrotra iterations from the start in the workspace until a test stops them; `iter` ends
+/// at the number of iterations taken (re-centrings included).
+SWARMPC_PHASE Stop Iterate(const OcpQp& qp, const QpSolverOptions& options,
+                           const RiccatiQpSolverSettings& settings, Clock::time_point start,
+                           Workspace& w, int& iter) {
+  const int n = qp.horizon();
+  Stop stop;
   const double tol = options.tolerance;
-  int iter = 0, short_steps = 0, recentres = 0;
+  int short_steps = 0, recentres = 0;
   for (;; ++iter) {
     if (n == 0) {
-      status = QpStatus::kSolved;
+      stop.status = QpStatus::kSolved;
       break;
     }
     ComputeResiduals(qp, &w);
     if (!std::isfinite(w.primal_res) || !std::isfinite(w.dual_res) || !std::isfinite(w.gap_max)) {
-      status = QpStatus::kNumericalError;
-      message = "non-finite iterate";
+      stop = {QpStatus::kNumericalError, "non-finite iterate"};
       break;
     }
     const double ps = w.primal_scale, ds = w.dual_scale;
-#ifdef SWARMPC_RICCATI_TRACE
-    std::fprintf(stderr, "it %2d pres %.2e/%.1e dres %.2e/%.1e gap %.2e/%.1e mu %.2e\n", iter,
-                 w.primal_res, 0.5 * tol * ps, w.dual_res, 0.5 * tol * ds, w.gap_max,
-                 0.1 * tol * ps * ds, w.mu);
-#endif
-    // A margin below `tolerance` so that the referee's measure (OcpQpKkt::MaxRelative, whose
-    // scales differ slightly from these) is below it too: at most 0.79 of it over the 1800
-    // warm and cold benchmark instances (the margins were 0.5, 0.5 and 0.1 before, which cost
-    // a fifth of an iteration per warm solve for nothing the referee could see).
-    if (w.primal_res <= 0.8 * tol * ps && w.dual_res <= 0.8 * tol * ds &&
-        w.gap_max <= 0.5 * tol * ps * ds) {
-      status = QpStatus::kSolved;
-      break;
-    }
-    if (iter >= options.max_iterations) {
-      status = QpStatus::kMaxIterations;
-      break;
-    }
-    if (options.time_budget_s > 0 && SecondsSince(start) > options.time_budget_s) {
-      status = QpStatus::kTimeBudgetExceeded;
-      break;
-    }
-    // Diverging multipliers with a stalled primal residual: check for a Farkas certificate.
-    if (iter >= 5 && w.primal_res > tol * ps && w.z_max > 1e6 * w.cost_scale &&
-        ProvesInfeasible(qp, &w)) {
-      status = QpStatus::kInfeasible;
-      message = "hard constraints are inconsistent (Farkas certificate)";
-      break;
-    }
+    if (Terminated(qp, options, iter, start, tol, ps, ds, w, &stop)) break;
     ComputeRowDiagonals(&w);
-    // Retry with stronger regularisation before giving up (a regularised Newton step is still
-    // a good direction; the iteration corrects the rest).
-    bool factored = Factorize(qp, settings_.regularization, 0.0, &w);
-    for (double rel = 1e-14; !factored && rel <= 1e-8; rel *= 1e3) {
-      factored = Factorize(qp, settings_.regularization, rel, &w);
-    }
-    if (!factored) {
-      status = QpStatus::kNumericalError;
-      message = "Riccati factorisation failed (R + Bᵀ P B not positive definite)";
+    if (!FactorizeRegularized(qp, settings.regularization, w)) {
+      stop = {QpStatus::kNumericalError,
+              "Riccati factorisation failed (R + Bᵀ P B not positive definite)"};
       break;
     }
-    // Predictor (affine scaling): complementarity target 0.
-    const double alpha_aff = std::min(1.0, SolveNewton(qp, 0.0, false, &w));
-    const double mu_aff = MuAfterStep(w, alpha_aff);
-    const double sigma = w.mu > 0 ? std::pow(std::clamp(mu_aff / w.mu, 0.0, 1.0), 3) : 0.0;
-    // Corrector with centring σμ and the second-order term Δt_aff Δz_aff. The target never
-    // drops far below the complementarity the stopping test needs: products driven to ~0
-    // before stationarity has converged leave barrier terms of 1e20 and more, and the Newton
-    // steps lose the accuracy to finish (the iteration stalls).
-    const double target = std::max(sigma * w.mu, 1e-3 * tol * ps * ds);
-    double alpha =
-        std::min(1.0, settings_.fraction_to_boundary * SolveNewton(qp, target, true, &w));
-    // Safeguard of the second-order correction: when the corrected step would raise the mean
-    // complementarity, take the plain centred Newton step instead (target max(σ, 0.1)·μ, no
-    // Δt_aff Δz_aff term). Seen on soft rows at their bound, where the row's slack and the soft
-    // slack traded places every other iteration and the iteration cycled for 200 iterations
-    // with primal and dual residuals at rounding level.
-    if (MuAfterStep(w, alpha) > w.mu) {
-      const double centred = std::max(std::max(sigma, 0.1) * w.mu, 1e-3 * tol * ps * ds);
-      alpha = std::min(1.0, settings_.fraction_to_boundary * SolveNewton(qp, centred, false, &w));
-    }
+    const double alpha = PredictorCorrector(qp, settings, tol, ps, ds, w);
     // Stall guard: a warm start can leave a row jammed against the boundary with a large
     // multiplier, and then every step is tiny. After 3 such steps in a row, re-centre the
     // slacks and multipliers (primal kept) and continue; at most twice per solve.
@@ -598,19 +621,15 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
       ++recentres;
       continue;
     }
-    // Update.
-    for (int k = 0; k <= n; ++k) {
-      Stage& s = w.stages[static_cast<size_t>(k)];
-      if (k >= 1) s.x += alpha * s.dx;
-      if (k < n) {
-        s.u += alpha * s.du;
-        s.pi += alpha * s.dpi;
-      }
-    }
-    StepRows(w, alpha);
+    TakeStep(n, alpha, w);
   }
+  return stop;
+}
 
-  // Result.
+/// The iterate as an `OcpQpSolution` (row multipliers λ = z_u − z_l, soft rows' slacks) with
+/// its objective.
+SWARMPC_PHASE void WriteSolution(const OcpQp& qp, Workspace& w, OcpQpSolution* solution) {
+  const int n = qp.horizon();
   ShapeSolution(w, solution);
   for (int k = 0; k <= n; ++k) {
     const Stage& s = w.stages[static_cast<size_t>(k)];
@@ -643,12 +662,63 @@ QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options
   }
   solution->objective = Objective(qp, &w);
   w.have_previous = true;
+}
+
+}  // namespace
+}  // namespace riccati
+
+RiccatiQpSolver::RiccatiQpSolver(const RiccatiQpSolverSettings& settings)
+    : settings_(settings), ws_(std::make_unique<Workspace>()) {}
+
+RiccatiQpSolver::~RiccatiQpSolver() = default;
+
+QpSummary RiccatiQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options,
+                                 OcpQpSolution* solution) {
+  const riccati::Clock::time_point start = riccati::Clock::now();
+  QpSummary summary;
+  auto finish = [&](QpStatus status, const char* message) {
+    summary.status = status;
+    if (message != nullptr) summary.message = message;
+    summary.solve_time_s = SecondsSince(start);
+    return summary;
+  };
+  if (solution == nullptr) return finish(QpStatus::kNumericalError, "solution is null");
+  {
+    std::string error;
+    if (!options.IsValid(&error)) {
+      summary.message = error;
+      return finish(QpStatus::kNumericalError, nullptr);
+    }
+    if (!qp.IsValid(&error)) {
+      summary.message = "invalid problem: " + error;
+      return finish(QpStatus::kNumericalError, nullptr);
+    }
+  }
+  Workspace& w = *ws_;
+  riccati::Prepare(qp, settings_.use_avx2, w);
+  // A violated hard row without decision variables makes the problem infeasible before any
+  // iteration.
+  if (w.stages[0].nu == 0) {
+    const double violation = riccati::ConstantRowViolation(qp, options, w);
+    if (violation > 0.0) {
+      summary.primal_residual = violation;
+      riccati::ShapeSolution(w, solution);
+      solution->x[0] = qp.x0;
+      return finish(QpStatus::kInfeasible, "a hard row of stage 0 (no inputs) is violated by x0");
+    }
+  }
+  riccati::StartPoint(qp, options, settings_, solution, w);
+  if (qp.horizon() == 0) riccati::SolveConstantRows(w);
+  int iter = 0;
+  const riccati::Stop stop = riccati::Iterate(qp, options, settings_, start, w, iter);
+  riccati::WriteSolution(qp, w, solution);
+  w.have_previous = true;
   summary.iterations = iter;
   summary.primal_residual = w.primal_res;
   summary.dual_residual = w.dual_res;
   summary.duality_gap = w.gap_max;
   summary.objective = solution->objective;
-  return finish(status, message);
+  return finish(stop.status, stop.message);
 }
 
 }  // namespace swarmpc

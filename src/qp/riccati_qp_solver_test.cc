@@ -13,7 +13,8 @@
 #include "dense_reference_test_util.h"
 #include "qp_test_problems_test_util.h"
 #include "random_ocp_qp_test_util.h"
-#include "swarmpc/control/tracking_mpc.h"
+#include "swarmpc/common/types.h"
+#include "swarmpc/dynamics/multirotor_model.h"
 #include "swarmpc/dynamics/vehicle.h"
 #include "swarmpc/qp/ipopt_qp_solver.h"
 #include "swarmpc/qp/qp_benchmark.h"
@@ -41,6 +42,60 @@ testing::RandomOcpQpOptions VariedOptions(int trial) {
   o.fixed_input_probability = trial % 8 == 5 ? 0.3 : 0.0;
   o.margin = trial % 2 == 0 ? 0.5 : 0.05;  // small margins: many active bounds
   return o;
+}
+
+/// The firefly tracking QP as the tracking MPC builds it, from the dynamics layer: ZOH hover
+/// model at dt 0.1 s, horizon `horizon`, the default diagonal weights (doubled: the QP has no
+/// ½), soft bounds on velocity (1.5, 1.5, 0.5 m/s), angles (0.3 rad) and rates (0.5 rad/s)
+/// and position (±1e6 m) with slack weights 1e4 / 1e3, hard input bounds (2 N, 1 N m), the LQR
+/// cost-to-go as terminal weight, reference hover at `goal`, x_0 = `x0`.
+OcpQp FireflyTrackingQp(int horizon, const State& x0, const Vec3& goal) {
+  const DiscreteLinearModel model = HoverModel(FireflyParams(), 0.1);
+  const MatA Q = (Eigen::Matrix<double, kNx, 1>() << 3, 3, 3, 1.4, 1.4, 1, 0.1, 0.1, 0.1, 1, 1, 0.1)
+                     .finished()
+                     .asDiagonal();
+  const Eigen::Matrix<double, kNu, kNu> R = Input(5, 6.5, 6.5, 6.5).asDiagonal();
+  MatA P = Q;  // the discrete Riccati difference equation to its fixed point
+  for (int iter = 0; iter < 100000; ++iter) {
+    const Eigen::Matrix<double, kNu, kNu> M = R + model.B.transpose() * P * model.B;
+    const Eigen::Matrix<double, kNu, kNx> K = M.ldlt().solve(model.B.transpose() * P * model.A);
+    const MatA next = Q + model.A.transpose() * P * (model.A - model.B * K);
+    const double change = (next - P).cwiseAbs().maxCoeff();
+    P = 0.5 * (next + next.transpose());
+    if (change <= 1e-10 * (1.0 + P.cwiseAbs().maxCoeff())) break;
+  }
+  State x_hi = State::Constant(1e6);  // positions: the default flight volume, ±1e6 m
+  x_hi.segment<3>(kVx) = Vec3(1.5, 1.5, 0.5);
+  x_hi.segment<3>(kRoll).setConstant(0.3);
+  x_hi.segment<3>(kP).setConstant(0.5);
+  State x_ref = State::Zero();
+  x_ref.segment<3>(kX) = goal;
+  OcpQp qp;
+  qp.Resize(horizon, kNx, kNu, 0);
+  for (int k = 0; k <= horizon; ++k) {
+    OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
+    const MatA weight = k == horizon ? P : Q;
+    st.Q = k == 0 ? MatA::Zero() : MatA(2.0 * weight);
+    st.q = k == 0 ? Eigen::VectorXd::Zero(kNx) : Eigen::VectorXd(-2.0 * weight * x_ref);
+    if (k < horizon) {
+      st.A = model.A;
+      st.B = model.B;
+      st.c = Eigen::VectorXd::Zero(kNx);
+      st.R = 2.0 * R;
+      st.r = Eigen::VectorXd::Zero(kNu);
+      st.S = Eigen::MatrixXd::Zero(kNu, kNx);
+      st.u_hi = Input(2.0, 1.0, 1.0, 1.0);
+      st.u_lo = -st.u_hi;
+    }
+    if (k > 0) {
+      st.x_hi = x_hi;
+      st.x_lo = -x_hi;
+      st.x_soft_l2 = Eigen::VectorXd::Constant(kNx, 1e4);
+      st.x_soft_l1 = Eigen::VectorXd::Constant(kNx, 1e3);
+    }
+  }
+  qp.x0 = x0;
+  return qp;
 }
 
 TEST(RiccatiQpSolverTest, RandomProblemsMatchIpopt) {
@@ -266,14 +321,9 @@ TEST(RiccatiQpSolverTest, ParallelInstancesAreDeterministic) {
 }
 
 TEST(RiccatiQpSolverTest, FireflyTrackingQpMatchesIpopt) {
-  // The exact QP the tracking MPC solves (nx 12, nu 4, N 20, soft state bounds), far from the
-  // goal so that input and velocity limits are active.
-  TrackingMpcOptions options;
-  options.solver = "riccati";
-  TrackingMpc mpc(FireflyParams(), options);
-  State x = State::Zero();
-  mpc.Step(x, Vec3(8.0, -5.0, 3.0));
-  const OcpQp qp = mpc.qp();
+  // The QP the tracking MPC solves (nx 12, nu 4, N 20, soft state bounds), far from the goal
+  // so that input and velocity limits are active.
+  const OcpQp qp = FireflyTrackingQp(20, State::Zero(), Vec3(8.0, -5.0, 3.0));
   RiccatiQpSolver riccati;
   IpoptQpSolver ipopt;
   OcpQpSolution ours, ref;
@@ -296,10 +346,7 @@ TEST(RiccatiQpSolverTest, SolvesOfTheSameStructureDoNotAllocate) {
 #else
   // A closed-loop-like sequence: the firefly QP with 4 soft general rows per stage whose
   // numbers (x0, bounds, C) change every solve; sizes and patterns stay.
-  TrackingMpcOptions options;
-  TrackingMpc mpc(FireflyParams(), options);
-  mpc.Step(State::Zero(), Vec3(5.0, 1.0, 2.0));
-  OcpQp qp = mpc.qp();
+  OcpQp qp = FireflyTrackingQp(20, State::Zero(), Vec3(5.0, 1.0, 2.0));
   for (int k = 1; k <= qp.horizon(); ++k) {
     OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
     st.C = Eigen::MatrixXd::Zero(4, st.nx());

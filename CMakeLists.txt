@@ -95,8 +95,7 @@ if(SWARMPC_BUILD_TESTS)
       target_link_libraries(${area}_test PRIVATE swarmpc GTest::gtest_main yaml-cpp
                             nlohmann_json::nlohmann_json PkgConfig::IPOPT swarmpc_warnings)
       target_compile_definitions(${area}_test PRIVATE
-        SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-        SWARMPC_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+        SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       gtest_discover_tests(${area}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
     endif()
   endforeach()
@@ -108,7 +107,8 @@ if(SWARMPC_BUILD_TESTS)
                           swarmpc_warnings)
     target_compile_definitions(cli_test PRIVATE
       SWARMPC_BINARY="$<TARGET_FILE:swarmpc_cli>"
-      SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+      SWARMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+      $<$<BOOL:${SWARMPC_SANITIZE}>:SWARMPC_SANITIZED_BUILD>)
     add_dependencies(cli_test swarmpc_cli)
     # Real-time runs (suites named RealTime*) race the wall clock with several processes, so
     # they run alone: a parallel test on 2 cores would steal the agents' deadlines.

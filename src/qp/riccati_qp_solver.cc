@@ -4,8 +4,8 @@
 // (riccati_row_kernels.h: all constraint rows at once) on the workspace's layout
 // (riccati_workspace.h); `Solve` runs the phases below in order: prepare the workspace, the
 // start, the iterations (residuals and termination tests, factorisation, predictor and
-// corrector, step), the solution. Both kernel headers are part of this translation unit: the
-// hot loops are compiled once, with the flags CMakeLists.txt gives this file (see
+// corrector, step), the solution. The kernel and set-up headers are part of this translation
+// unit: the hot loops are compiled once, with the flags CMakeLists.txt gives this file (see
 // riccati_simd.h).
 #include "swarmpc/qp/riccati_qp_solver.h"
 

@@ -3,6 +3,20 @@
 #include "swarmpc/common/random.h"
 
 namespace swarmpc {
+namespace {
+
+/// The keep-out settings the polyhedral controllers (`centralized*`, `obca-risk`) share: the
+/// margins to obstacles and neighbours' prisms, the prism, the penalty on a violation.
+template <class Options>
+void SetKeepOuts(const CentralizedSpec& cs, Options* o) {
+  o->obstacle_margin = cs.obstacle_margin;
+  o->agent_margin = cs.agent_margin;
+  o->prism = cs.prism;
+  o->collision_l2 = cs.collision_l2;
+  o->collision_l1 = cs.collision_l1;
+}
+
+}  // namespace
 
 ControllerSetup ControllerSetupFor(const Scenario& scenario) {
   ControllerSetup setup;
@@ -44,11 +58,7 @@ CentralizedMpcOptions CentralizedMpcOptionsFor(const Scenario& scenario) {
   o.qp_solver = c.solver;
   o.sqp_iterations = cs.sqp_iterations;
   o.sqp_tolerance = cs.sqp_tolerance;
-  o.obstacle_margin = cs.obstacle_margin;
-  o.agent_margin = cs.agent_margin;
-  o.prism = cs.prism;
-  o.collision_l2 = cs.collision_l2;
-  o.collision_l1 = cs.collision_l1;
+  SetKeepOuts(cs, &o);
   o.time_budget_s = c.solver_time_budget_s;
   o.ipopt.time_budget_s = c.solver_time_budget_s;
   return o;
@@ -65,7 +75,6 @@ OrcaMpcOptions OrcaMpcOptionsFor(const Scenario& scenario) {
 
 ObcaRiskMpcOptions ObcaRiskMpcOptionsFor(const Scenario& scenario) {
   const ControllerSpec& c = scenario.controller;
-  const CentralizedSpec& cs = c.centralized;
   ObcaRiskMpcOptions o;
   o.tracking = TrackingMpcOptionsFor(scenario);
   o.risk = c.risk;
@@ -73,11 +82,7 @@ ObcaRiskMpcOptions ObcaRiskMpcOptionsFor(const Scenario& scenario) {
   o.max_neighbors = c.orca.max_neighbors;
   o.share_plans = c.orca.share_plans;
   o.planner_resolution = c.orca.planner_resolution;
-  o.obstacle_margin = cs.obstacle_margin;
-  o.agent_margin = cs.agent_margin;
-  o.prism = cs.prism;
-  o.collision_l2 = cs.collision_l2;
-  o.collision_l1 = cs.collision_l1;
+  SetKeepOuts(c.centralized, &o);
   o.ipopt.time_budget_s = c.solver_time_budget_s;
   return o;
 }

@@ -1,6 +1,6 @@
-// The plan link of the decentralised MPCs (orca_mpc.cc, obca_risk_mpc.cc): the plans drones
-// broadcast, what each drone has received of them, its predictions of a neighbour from them, and
-// its records of its own prediction errors.
+// The plan link of the decentralised MPC (decentralized_mpc.cc): the plans drones broadcast, what
+// each drone has received of them, its predictions of a neighbour from them, and its records of
+// its own prediction errors.
 #pragma once
 
 #include <algorithm>
@@ -81,8 +81,8 @@ class PlanRing final : public PlanSource {
   Broadcast next_;
 };
 
-/// A drone's last accepted plan x_0..x_N, u_0..u_{N−1} and the fallback both decentralised MPCs
-/// fly when a solve fails.
+/// A drone's last flown plan x_0..x_N, u_0..u_{N−1} and the fallback it flies when a solve fails
+/// (`DecentralizedMpc`).
 struct PlanMemory {
   std::vector<Eigen::VectorXd> x, u;
   bool valid = false;
@@ -94,20 +94,20 @@ struct PlanMemory {
     valid = false;
     consecutive_fallbacks = 0;
   }
-  /// One step's outcome. Solved: adopt (`sol_x`, `sol_u`) and fly its first input. Failed: fly
+  /// One step's outcome. Solved: adopt (`*sol_x`, `*sol_u`) and fly its first input. Failed: fly
   /// the previous plan shifted by one step (what the neighbours were told to expect) for at most
   /// N − 1 consecutive failures, then the LQR brake to hover at `x0` (the plan is dropped). The
   /// wrench is absolute: u_eq + the input clipped to ±`u_max`. `predicted` gets the flown plan's
   /// x_1..x_N positions (empty on the brake). Returns whether a plan is flown (it may be
   /// broadcast). O(N).
-  bool Fly(bool solved, const std::vector<Eigen::VectorXd>& sol_x,
-           const std::vector<Eigen::VectorXd>& sol_u, const TrackingMpc& tracking,
+  bool Fly(bool solved, const std::vector<Eigen::VectorXd>* sol_x,
+           const std::vector<Eigen::VectorXd>* sol_u, const TrackingMpc& tracking,
            const Input& u_max, const State& x0, Input* wrench, std::vector<Vec3>* predicted) {
     const size_t n = u.size();
     predicted->clear();
     if (solved) {
-      x = sol_x;
-      u = sol_u;
+      x = *sol_x;
+      u = *sol_u;
       valid = true;
       consecutive_fallbacks = 0;
     } else {
@@ -128,38 +128,6 @@ struct PlanMemory {
     return true;
   }
 };
-
-/// Drone i's step outcome, the same in both decentralised MPCs: flies it (`PlanMemory::Fly`),
-/// stages the flown plan as the drone's broadcast in `ring`, and turns a non-finite wrench
-/// (never expected) into hover thrust with the plan and the warm start dropped and the broadcast
-/// withdrawn. Returns whether the drone took a fallback. O(N).
-inline bool FlyAndStage(int i, bool solved, const std::vector<Eigen::VectorXd>& sol_x,
-                        const std::vector<Eigen::VectorXd>& sol_u, const TrackingMpc& tracking,
-                        const Input& u_max, const State& x0, PlanMemory* plan, bool* have_warm,
-                        PlanRing* ring, Input* wrench, std::vector<Vec3>* predicted) {
-  const bool flown = plan->Fly(solved, sol_x, sol_u, tracking, u_max, x0, wrench, predicted);
-  ring->Stage(i, flown, plan->x);
-  if (wrench->allFinite()) return !solved;
-  plan->valid = false;
-  *have_warm = false;
-  *wrench = tracking.model().u_eq;
-  ring->Withdraw(i);
-  return true;
-}
-
-/// Drone i's brake when its step threw (only allocation failure can): the plan and the warm
-/// start are dropped, the broadcast withdrawn, and the drone flies the LQR brake to hover at
-/// `x0` (hover thrust should that be non-finite).
-inline void BrakeAfterThrow(int i, const TrackingMpc& tracking, const State& x0, PlanMemory* plan,
-                            bool* have_warm, PlanRing* ring, Input* wrench,
-                            std::vector<Vec3>* predicted) {
-  plan->valid = false;
-  *have_warm = false;
-  ring->Withdraw(i);
-  *wrench = tracking.FallbackWrench(x0);
-  if (!wrench->allFinite()) *wrench = tracking.model().u_eq;
-  predicted->clear();
-}
 
 /// A plan a drone received from neighbour `id`, sent at tick `sent`.
 struct ReceivedPlan {

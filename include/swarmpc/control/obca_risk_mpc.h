@@ -11,6 +11,7 @@
 #include "swarmpc/common/types.h"
 #include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/control/controller.h"
+#include "swarmpc/control/decentralized_mpc.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/nlp/risk_obca_nlp.h"
@@ -78,101 +79,60 @@ struct ObcaRiskMpcOptions {
   std::shared_ptr<const PathPlanner> MakePathPlanner(const WorldSpec& world) const;
 };
 
-/// One control step of the whole swarm.
-struct ObcaRiskMpcResult {
-  std::vector<Input> wrenches;               ///< absolute commands, always finite
-  std::vector<char> fallback;                ///< per drone: the fallback flew
-  std::vector<std::vector<Vec3>> predicted;  ///< per drone: x_1..x_N positions
-  std::vector<double> solve_times_s;         ///< per drone: its whole step (problem + solves)
-  std::vector<int> neighbors;                ///< per drone: neighbour prisms in its NLP
-  std::vector<int> keep_outs;                ///< per drone: all keep-outs in its NLP
-  std::vector<RiskObcaSummary> summaries;    ///< per drone: its last IPOPT solve
-  int failures = 0;                          ///< drones on a fallback this step
+/// One control step of the whole swarm, with each drone's NLP size and IPOPT summary.
+struct ObcaRiskMpcResult : DecentralizedMpcResult {
+  std::vector<int> keep_outs;              ///< per drone: all keep-outs in its NLP
+  std::vector<RiskObcaSummary> summaries;  ///< per drone: its last IPOPT solve
 };
 
 /// The decentralised polyhedral risk-aware MPC for a swarm of identical drones (Algorithm 2
-/// with the keep-outs of ch. 3 and the risk constraints of mission §5). Each control step, for
-/// every drone i:
-///  1. neighbours: of the 3K nearest drones within the sensing radius (k-d tree), the K that
-///     come closest within N·dt at constant velocity as drone i perceives them;
-///  2. predictions c_l, l = 1..N: each neighbour by constant velocity from its perceived state,
-///     or from its last broadcast plan that arrived (`share_plans`; plans are lost or late as
-///     `Perception` says); each sensed moving obstacle by constant velocity;
-///  3. risk samples: per neighbour and moving obstacle, a `PredictionErrorTracker` of drone i's
-///     own past predictions of it; its `Samples(l)` are stage l's error samples w_{l,n}
-///     (none for `RiskType::kDeterministic`);
-///  4. keep-outs (`RiskKeepOut`, all soft): the neighbours' `DownwashPrism`s at c_l with
-///     d_min = `agent_margin`; the moving obstacles' bodies at c_l with d_min = body radius +
-///     `obstacle_margin` — a polytope body as it is, a sphere of radius r as its bounding cube
-///     of side 2r (conservative: it sticks out of the sphere by up to (√3 − 1) r at the
-///     corners, never less safe); the static obstacles within reach of the horizon as
-///     deterministic rows (no samples) with the same d_min;
-///  5. the tracking MPC's QP: cost (2.9) toward the drone's target (the goal, or a waypoint of a
-///     coarse path around static obstacles, `PathFollower`), limits (2.10), LQR terminal cost,
-///     x_0 = the measured state;
-///  6. `RiskObcaIpoptSolver`, started from the previous plan shifted by one step (λ from the
-///     exact duals at its positions); with `ipopt.warm_start`, from the shifted previous
-///     primal-dual solution when the keep-outs are the same things with the same sample counts
-///     as last step, and a failed warm-started solve is retried once cold.
-/// IPOPT runs one solve per process at a time (`IpoptProcessLock`), so drones solve one after
-/// another on the calling thread: threads would not speed anything up. Each drone uses the
-/// plans broadcast at the previous step, so the result does not depend on the order.
-///
-/// Fallback (a failed solve): the previous plan shifted by one step, for at most N − 1
-/// consecutive steps, then the LQR brake to hover at the measured position. Counted in
+/// with the keep-outs of ch. 3 and the risk constraints of mission §5): a `DecentralizedMpc`
+/// whose drones each solve a `RiskObcaDroneProblem`. Neighbours: of the 3K nearest within the
+/// sensing radius, the K that come closest within N·dt, predicted from their broadcast plans
+/// (`share_plans`) or by constant velocity; risk samples from each drone's own past prediction
+/// errors of each neighbour and moving obstacle (none for `RiskType::kDeterministic`). IPOPT
+/// runs one solve per process at a time, so drones solve one after another on the calling
+/// thread; each uses the plans broadcast at the previous step, so the result does not depend on
+/// the order. Fallback (a failed solve): the previous plan shifted by one step, for at most
+/// N − 1 consecutive steps, then the LQR brake to hover at the measured position. Counted in
 /// `failures`; never throws in `Step`, never returns a non-finite wrench.
 class ObcaRiskMpc {
  public:
-  /// Throws std::invalid_argument for invalid options or a planner that cannot be built.
+  /// Throws std::invalid_argument for no drones, invalid options or a planner that cannot be
+  /// built.
   ObcaRiskMpc(const VehicleParams& vehicle, const WorldSpec& world, int num_agents,
               const ObcaRiskMpcOptions& options);
   ~ObcaRiskMpc();
   ObcaRiskMpc(const ObcaRiskMpc&) = delete;
   ObcaRiskMpc& operator=(const ObcaRiskMpc&) = delete;
 
-  /// One control step. `measured[i]` is drone i's own state estimate (broadcast to the others);
-  /// `time` [s] the control time. `perception`: how each drone perceives the others and the
-  /// moving obstacles and whether plan messages arrive; nullptr (or one for another swarm
-  /// size): exact broadcast states, every message arrives, no moving obstacles.
+  /// One control step (`DecentralizedMpc::Step`).
   ObcaRiskMpcResult Step(const std::vector<State>& measured, const std::vector<Vec3>& goals,
                          double time, const Perception* perception = nullptr);
-
-  /// The distributed mode's step (`swarmpc agent`): only drone `agent` at control tick `tick`,
-  /// the others' plans from `plans`. The same arithmetic as `Step` for that drone (its results
-  /// are those of `Step` at the same tick, inputs and plans). Drone `agent`'s broadcast plan
-  /// x_0..x_N goes to `*broadcast` and `*broadcast_ok` (false: it sends none; the view is valid
-  /// until the next call). Never throws.
+  /// The distributed mode's step of drone `agent` (`DecentralizedMpc::StepDrone`).
   ObcaRiskMpcResult StepDrone(int agent, long tick, const std::vector<State>& measured,
                               const std::vector<Vec3>& goals, double time,
                               const Perception* perception, const PlanSource& plans,
                               PlanView* broadcast, bool* broadcast_ok);
 
-  int num_agents() const { return num_agents_; }
+  int num_agents() const { return mpc_->num_agents(); }
   const ObcaRiskMpcOptions& options() const { return options_; }
   /// The NLP drone `agent` solved last (tests).
   const RiskObcaProblem& last_problem(int agent) const;
+  DecentralizedMpc& mpc() { return *mpc_; }
 
  private:
-  struct Agent;
-  struct Shared;
-  void StepAgent(int i, long tick, const std::vector<State>& measured,
-                 const std::vector<Vec3>& goals, double time, const Perception* perception,
-                 const PlanSource& plans, ObcaRiskMpcResult* result);
-  ObcaRiskMpcResult EmptyResult() const;
-  /// Drone i's brake after an exception (allocation failure): drops its plan and warm start.
-  void Brake(int i, const State& measured, ObcaRiskMpcResult* result);
+  /// `base` with each drone's keep-outs and summary of its solve at `tick`.
+  ObcaRiskMpcResult WithSummaries(DecentralizedMpcResult base, long tick) const;
 
-  int num_agents_ = 0;
   ObcaRiskMpcOptions options_;
-  std::unique_ptr<Shared> shared_;
-  std::vector<std::unique_ptr<Agent>> agents_;
-  long tick_ = 0;  // control steps so far (the plan messages' time stamps)
+  std::unique_ptr<DecentralizedMpc> mpc_;
 };
 
 /// Builds the `obca-risk` swarm controller of `scenario`.
 std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const Scenario& scenario);
 /// Builds drone `agent`'s `obca-risk` controller for the distributed mode
-/// (`ObcaRiskMpc::StepDrone`).
+/// (`DecentralizedMpc::StepDrone`).
 std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(const Scenario& scenario,
                                                                 int agent);
 

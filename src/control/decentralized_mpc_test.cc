@@ -1,0 +1,206 @@
+// The shared decentralised MPC: its contract with any per-drone problem (fallback, brake after a
+// throw, hover thrust instead of a non-finite command) and an allocation-free control loop.
+#include "swarmpc/control/decentralized_mpc.h"
+
+#include <gtest/gtest.h>
+
+#include <limits>
+#include <memory>
+#include <new>
+#include <vector>
+
+// Counting malloc calls (this test binary only).
+#include "../common/malloc_counter_test_util.h"
+#include "swarmpc/control/orca_mpc.h"
+#include "swarmpc/geometry/neighbor_index.h"
+#include "swarmpc/scenario/builtin_scenarios.h"
+
+namespace swarmpc {
+namespace {
+
+State Hover(const Vec3& p, const Vec3& v = Vec3::Zero()) {
+  State x = State::Zero();
+  x.segment<3>(kX) = p;
+  x.segment<3>(kVx) = v;
+  return x;
+}
+
+/// A per-drone problem of scripted outcomes: hover as its plan, a failure, a throw, or a
+/// non-finite plan.
+class ScriptedProblem final : public DroneProblem {
+ public:
+  enum class Outcome { kHover, kFail, kThrow, kNonFinite };
+
+  explicit ScriptedProblem(const VehicleParams& vehicle) : tracking_(vehicle, options_) {
+    sensing_.max_neighbors = 2;
+  }
+  const DroneSensing& sensing() const override { return sensing_; }
+  const TrackingMpc& tracking() const override { return tracking_; }
+  const TrackingMpcOptions& tracking_options() const override { return options_; }
+  bool parallel() const override { return true; }
+  std::unique_ptr<DroneProblemData> CreateData() const override { return std::make_unique<Data>(); }
+  DroneSolution Solve(const DroneSituation& s, DroneProblemData* data) const override {
+    Data& d = static_cast<Data&>(*data);
+    const size_t nh = static_cast<size_t>(options_.horizon);
+    d.x.assign(nh + 1, s.x0);
+    d.u.assign(nh, Input::Zero());
+    d.situations.push_back(s.neighbors.size());
+    switch (outcome) {
+      case Outcome::kFail:
+        return {};
+      case Outcome::kThrow:
+        throw std::bad_alloc();
+      case Outcome::kNonFinite:
+        d.u[0] = Input::Constant(std::numeric_limits<double>::quiet_NaN());
+        [[fallthrough]];
+      case Outcome::kHover:
+        break;
+    }
+    return {true, &d.x, &d.u};
+  }
+
+  Outcome outcome = Outcome::kHover;
+
+ private:
+  struct Data final : DroneProblemData {
+    std::vector<Eigen::VectorXd> x, u;
+    std::vector<size_t> situations;  // neighbours seen at each solve
+  };
+  TrackingMpcOptions options_;
+  TrackingMpc tracking_;
+  DroneSensing sensing_;
+};
+
+TEST(DecentralizedMpcTest, ShiftsThePlanThenBrakesAndNeverFliesANonFiniteCommand) {
+  const Scenario s = LoadScenario("head-on");
+  auto problem = std::make_shared<ScriptedProblem>(s.vehicle);
+  DecentralizedMpc mpc(problem, WorldSpec{}, 2, 1);
+  const std::vector<State> x = {Hover({0, 0, 3}), Hover({3, 0, 3})};
+  const std::vector<Vec3> goals = {{0, 0, 3}, {3, 0, 3}};
+  const Input u_eq = problem->tracking().model().u_eq;
+
+  DecentralizedMpcResult r = mpc.Step(x, goals, 0.0);
+  EXPECT_EQ(r.failures, 0);
+  EXPECT_EQ(r.neighbors, (std::vector<int>{1, 1}));
+  EXPECT_EQ(r.predicted[0].size(), static_cast<size_t>(problem->tracking_options().horizon));
+
+  // Failures: the shifted plan for N − 1 steps (still a predicted path), then the brake.
+  problem->outcome = ScriptedProblem::Outcome::kFail;
+  const int n_h = problem->tracking_options().horizon;
+  for (int k = 1; k < n_h; ++k) {
+    r = mpc.Step(x, goals, 0.1 * k);
+    EXPECT_EQ(r.failures, 2);
+    EXPECT_FALSE(r.predicted[0].empty()) << k;
+  }
+  r = mpc.Step(x, goals, 0.1 * n_h);
+  EXPECT_EQ(r.failures, 2);
+  EXPECT_TRUE(r.predicted[0].empty());
+  EXPECT_TRUE(r.wrenches[0].allFinite());
+
+  // A throw (allocation failure) brakes; a non-finite plan holds hover thrust. Both counted.
+  problem->outcome = ScriptedProblem::Outcome::kThrow;
+  r = mpc.Step(x, goals, 2.0);
+  EXPECT_EQ(r.failures, 2);
+  EXPECT_TRUE(r.wrenches[1].allFinite());
+  problem->outcome = ScriptedProblem::Outcome::kNonFinite;
+  r = mpc.Step(x, goals, 2.1);
+  EXPECT_EQ(r.failures, 2);
+  EXPECT_EQ(r.wrenches[0], u_eq);
+
+  // A non-finite measurement: nothing is solved, every drone holds hover thrust.
+  std::vector<State> bad = x;
+  bad[1][0] = std::numeric_limits<double>::infinity();
+  r = mpc.Step(bad, goals, 2.2);
+  EXPECT_EQ(r.failures, 2);
+  EXPECT_EQ(r.wrenches[0], u_eq);
+}
+
+TEST(DecentralizedMpcTest, StepDroneFillsOnlyItsDroneAndBroadcastsItsPlan) {
+  const Scenario s = LoadScenario("head-on");
+  auto problem = std::make_shared<ScriptedProblem>(s.vehicle);
+  DecentralizedMpc mpc(problem, WorldSpec{}, 2, 1);
+  const std::vector<State> x = {Hover({0, 0, 3}), Hover({3, 0, 3})};
+  struct NoPlans final : PlanSource {
+    bool Sent(int, long, PlanView*) const override { return false; }
+  } plans;
+  PlanView broadcast;
+  bool ok = false;
+  const DecentralizedMpcResult r =
+      mpc.StepDrone(1, 7, x, {{0, 0, 3}, {3, 0, 3}}, 0.7, nullptr, plans, &broadcast, &ok);
+  EXPECT_EQ(r.failures, 0);
+  EXPECT_EQ(r.neighbors, (std::vector<int>{0, 1}));
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(broadcast.pos.size(), static_cast<size_t>(problem->tracking_options().horizon) + 1);
+  EXPECT_EQ(broadcast.pos[0], Vec3(3, 0, 3));
+  EXPECT_EQ(mpc.tick(), 8);
+}
+
+#ifdef SWARMPC_COUNT_MALLOC
+/// Heap allocations of one `NeighborIndex::Build` of `n` points (nanoflann's tree and pool are
+/// rebuilt on every build).
+long IndexBuildMallocs(size_t n) {
+  std::vector<Vec3> points(n);
+  for (size_t i = 0; i < n; ++i) points[i] = Vec3(static_cast<double>(i), 0.0, 3.0);
+  NeighborIndex index;
+  index.Build(points);
+  g_mallocs = 0;
+  g_count_mallocs = true;
+  index.Build(points);
+  g_count_mallocs = false;
+  return g_mallocs;
+}
+
+/// Heap allocations per `Step` of `orca-mpc` on four drones crossing a square, after
+/// `warm_up` steps, over `steps` steps (the states follow the linear model).
+long OrcaMpcStepMallocs(int threads, bool share_plans, RiskType risk, int warm_up, int steps) {
+  const Scenario s = LoadScenario("head-on");
+  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(s);
+  options.threads = threads;
+  options.orca.share_plans = share_plans;
+  options.risk.type = risk;
+  OrcaMpc mpc(s.vehicle, WorldSpec{}, 4, options);
+  std::vector<State> x = {Hover({0, 0, 3}), Hover({6, 0, 3}), Hover({6, 6, 3}), Hover({0, 6, 3})};
+  const std::vector<Vec3> goals = {{6, 6, 3}, {0, 6, 3}, {0, 0, 3}, {6, 0, 3}};
+  const DiscreteLinearModel& model = mpc.problem().tracking().model();
+  DecentralizedMpcResult result;
+  long mallocs = 0;
+  for (int k = 0; k < warm_up + steps; ++k) {
+    const bool counted = k >= warm_up;
+    g_mallocs = 0;
+    g_count_mallocs = counted;
+    mpc.Step(x, goals, 0.1 * k, nullptr, &result);
+    g_count_mallocs = false;
+    if (counted) mallocs += g_mallocs;
+    EXPECT_EQ(result.failures, 0) << "step " << k;
+    for (size_t i = 0; i < x.size(); ++i) {
+      x[i] = model.A * x[i] + model.B * (result.wrenches[i] - model.u_eq);
+    }
+  }
+  return mallocs;
+}
+#endif
+
+TEST(DecentralizedMpcTest, OrcaMpcStepAllocatesOnlyTheNeighbourIndexAfterWarmUp) {
+#ifndef SWARMPC_COUNT_MALLOC
+  GTEST_SKIP() << "malloc is not countable under AddressSanitizer";
+#else
+  constexpr int kSteps = 10;
+  const long index = IndexBuildMallocs(4);
+  EXPECT_EQ(OrcaMpcStepMallocs(1, false, RiskType::kDeterministic, 5, kSteps), kSteps * index);
+  EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kDeterministic, 5, kSteps), kSteps * index);
+  EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kCvar, 5, kSteps), kSteps * index);
+#endif
+}
+
+TEST(DecentralizedMpcTest, OrcaMpcStepOnThreadsAllocatesOnlyTheNeighbourIndexAfterWarmUp) {
+#ifndef SWARMPC_COUNT_MALLOC
+  GTEST_SKIP() << "malloc is not countable under AddressSanitizer";
+#else
+  constexpr int kSteps = 10;
+  const long index = IndexBuildMallocs(4);
+  EXPECT_EQ(OrcaMpcStepMallocs(2, true, RiskType::kDeterministic, 5, kSteps), kSteps * index);
+#endif
+}
+
+}  // namespace
+}  // namespace swarmpc

@@ -184,21 +184,14 @@ TEST(DecentralizedMpcTest, OrcaMpcStepAllocatesOnlyTheNeighbourIndexAfterWarmUp)
 #ifndef SWARMPC_COUNT_MALLOC
   GTEST_SKIP() << "malloc is not countable under AddressSanitizer";
 #else
+  // The k-d tree (geometry/, nanoflann) is rebuilt every step; nothing else allocates, on one
+  // thread or on two (oneTBB reuses its task storage).
   constexpr int kSteps = 10;
   const long index = IndexBuildMallocs(4);
   EXPECT_EQ(OrcaMpcStepMallocs(1, false, RiskType::kDeterministic, 5, kSteps), kSteps * index);
   EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kDeterministic, 5, kSteps), kSteps * index);
   EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kCvar, 5, kSteps), kSteps * index);
-#endif
-}
-
-TEST(DecentralizedMpcTest, OrcaMpcStepOnThreadsAllocatesOnlyTheNeighbourIndexAfterWarmUp) {
-#ifndef SWARMPC_COUNT_MALLOC
-  GTEST_SKIP() << "malloc is not countable under AddressSanitizer";
-#else
-  constexpr int kSteps = 10;
-  const long index = IndexBuildMallocs(4);
-  EXPECT_EQ(OrcaMpcStepMallocs(2, true, RiskType::kDeterministic, 5, kSteps), kSteps * index);
+  EXPECT_EQ(OrcaMpcStepMallocs(2, true, RiskType::kCvar, 5, kSteps), kSteps * index);
 #endif
 }
 

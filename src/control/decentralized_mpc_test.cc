@@ -12,8 +12,8 @@
 // Counting malloc calls (this test binary only).
 #include "../common/malloc_counter_test_util.h"
 #include "swarmpc/control/orca_mpc.h"
+#include "swarmpc/dynamics/vehicle.h"
 #include "swarmpc/geometry/neighbor_index.h"
-#include "swarmpc/scenario/builtin_scenarios.h"
 
 namespace swarmpc {
 namespace {
@@ -72,8 +72,7 @@ class ScriptedProblem final : public DroneProblem {
 };
 
 TEST(DecentralizedMpcTest, ShiftsThePlanThenBrakesAndNeverFliesANonFiniteCommand) {
-  const Scenario s = LoadScenario("head-on");
-  auto problem = std::make_shared<ScriptedProblem>(s.vehicle);
+  auto problem = std::make_shared<ScriptedProblem>(FireflyParams());
   DecentralizedMpc mpc(problem, WorldSpec{}, 2, 1);
   const std::vector<State> x = {Hover({0, 0, 3}), Hover({3, 0, 3})};
   const std::vector<Vec3> goals = {{0, 0, 3}, {3, 0, 3}};
@@ -116,8 +115,7 @@ TEST(DecentralizedMpcTest, ShiftsThePlanThenBrakesAndNeverFliesANonFiniteCommand
 }
 
 TEST(DecentralizedMpcTest, StepDroneFillsOnlyItsDroneAndBroadcastsItsPlan) {
-  const Scenario s = LoadScenario("head-on");
-  auto problem = std::make_shared<ScriptedProblem>(s.vehicle);
+  auto problem = std::make_shared<ScriptedProblem>(FireflyParams());
   DecentralizedMpc mpc(problem, WorldSpec{}, 2, 1);
   const std::vector<State> x = {Hover({0, 0, 3}), Hover({3, 0, 3})};
   struct NoPlans final : PlanSource {
@@ -153,12 +151,11 @@ long IndexBuildMallocs(size_t n) {
 /// Heap allocations per `Step` of `orca-mpc` on four drones crossing a square, after
 /// `warm_up` steps, over `steps` steps (the states follow the linear model).
 long OrcaMpcStepMallocs(int threads, bool share_plans, RiskType risk, int warm_up, int steps) {
-  const Scenario s = LoadScenario("head-on");
-  OrcaMpcOptions options = OrcaMpcOptions::FromScenario(s);
+  OrcaMpcOptions options;
   options.threads = threads;
   options.orca.share_plans = share_plans;
   options.risk.type = risk;
-  OrcaMpc mpc(s.vehicle, WorldSpec{}, 4, options);
+  OrcaMpc mpc(FireflyParams(), WorldSpec{}, 4, options);
   std::vector<State> x = {Hover({0, 0, 3}), Hover({6, 0, 3}), Hover({6, 6, 3}), Hover({0, 6, 3})};
   const std::vector<Vec3> goals = {{6, 6, 3}, {0, 6, 3}, {0, 0, 3}, {6, 0, 3}};
   const DiscreteLinearModel& model = mpc.problem().tracking().model();

@@ -9,6 +9,8 @@
 #include "control/swarm_commands.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/common/timing.h"
+#include "swarmpc/geometry/polytope_dual.h"
+#include "swarmpc/nlp/qp_solvers.h"
 
 namespace swarmpc {
 namespace {

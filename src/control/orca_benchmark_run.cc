@@ -16,7 +16,7 @@
 #include "swarmpc/control/orca_benchmark.h"
 #include "swarmpc/dynamics/mixer.h"
 #include "swarmpc/geometry/neighbor_index.h"
-#include "swarmpc/qp/qp_solver.h"
+#include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/risk/risk_measures.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/sim/multirotor_plant.h"

@@ -13,6 +13,7 @@
 #include "swarmpc/control/agent_pool.h"
 #include "swarmpc/control/path_follower.h"
 #include "swarmpc/geometry/neighbor_index.h"
+#include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/planning/path_planner.h"
 #include "swarmpc/risk/prediction_errors.h"
 #include "swarmpc/risk/risk_measures.h"

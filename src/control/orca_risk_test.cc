@@ -12,7 +12,7 @@
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/multirotor_model.h"
-#include "swarmpc/qp/qp_solver.h"
+#include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/risk/risk_measures.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
 #include "swarmpc/sim/runner.h"

@@ -5,6 +5,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "swarmpc/nlp/qp_solvers.h"
+
 namespace swarmpc {
 namespace {
 

@@ -1,111 +1,23 @@
 #include "swarmpc/nlp/obca_nlp.h"
 
-#include <Eigen/QR>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <coin/IpIpoptApplication.hpp>
-#include <coin/IpSolveStatistics.hpp>
-#include <coin/IpTNLP.hpp>
 #include <cstdio>
 #include <limits>
-#include <mutex>
-#include <optional>
-#include <sstream>
+#include <string>
 
-#include "swarmpc/common/log.h"
-#include "swarmpc/qp/ipopt_qp_solver.h"
+#include "obca_ipopt_solve.h"
 
 namespace swarmpc {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kIpoptInf = 1e20;
-
-double ToIpopt(double bound) { return std::clamp(bound, -kIpoptInf, kIpoptInf); }
 
 bool HasFiniteBound(double lo, double hi) { return lo > -kInf || hi < kInf; }
 
 }  // namespace
-
-// --- PolytopeDual ------------------------------------------------------------------------------
-
-PolytopeDual ComputePolytopeDual(const Polytope& shape, const Vec3& p) {
-  PolytopeDual d;
-  const Eigen::MatrixX3d& G = shape.A();
-  const Eigen::VectorXd& h = shape.b();
-  const int m = shape.num_halfspaces();
-  d.lambda = Eigen::VectorXd::Zero(m);
-  int worst = 0;
-  double violation = -kInf;
-  for (int k = 0; k < m; ++k) {
-    const double v = G.row(k).dot(p) - h[k];
-    if (v > violation) {
-      violation = v;
-      worst = k;
-    }
-  }
-  if (violation <= 0.0) {  // inside or on the boundary
-    d.distance = violation;
-    d.normal = G.row(worst).transpose();
-    d.offset = h[worst];
-    d.closest = p;
-    d.lambda[worst] = 1.0;
-    return d;
-  }
-  d.closest = shape.ClosestPoint(p);
-  const Vec3 diff = p - d.closest;
-  const double dist = diff.norm();
-  if (!(dist > 1e-12)) {  // numerically on the boundary
-    d.distance = violation;
-    d.normal = G.row(worst).transpose();
-    d.offset = h[worst];
-    d.lambda[worst] = 1.0;
-    return d;
-  }
-  d.distance = dist;
-  d.normal = diff / dist;
-  d.offset = d.normal.dot(d.closest);
-  // Rows active at the closest point; λ ≥ 0 with Σ λ_k a_k = normal.
-  const double tol = 1e-7 * std::max(1.0, h.cwiseAbs().maxCoeff());
-  std::vector<int> active;
-  for (int k = 0; k < m; ++k) {
-    if (G.row(k).dot(d.closest) - h[k] >= -tol) active.push_back(k);
-  }
-  if (active.empty()) active.push_back(worst);
-  for (int round = 0; round < 4 && !active.empty(); ++round) {
-    Eigen::MatrixXd At(3, static_cast<Eigen::Index>(active.size()));
-    for (size_t j = 0; j < active.size(); ++j)
-      At.col(static_cast<Eigen::Index>(j)) = G.row(active[j]).transpose();
-    const Eigen::VectorXd coef = At.colPivHouseholderQr().solve(d.normal);
-    std::vector<int> keep;
-    for (size_t j = 0; j < active.size(); ++j) {
-      if (coef[static_cast<Eigen::Index>(j)] > 1e-12) keep.push_back(active[j]);
-    }
-    if (keep.size() == active.size()) {
-      for (size_t j = 0; j < active.size(); ++j)
-        d.lambda[active[j]] = coef[static_cast<Eigen::Index>(j)];
-      break;
-    }
-    active = keep;
-  }
-  if (!(d.lambda.sum() > 0)) {
-    // The best single face (largest alignment with the normal).
-    int best = worst;
-    double align = -kInf;
-    for (int k = 0; k < m; ++k) {
-      if (G.row(k).dot(d.normal) > align) {
-        align = G.row(k).dot(d.normal);
-        best = k;
-      }
-    }
-    d.lambda[best] = 1.0;
-  }
-  const double scale = (G.transpose() * d.lambda).norm();
-  if (scale > 0) d.lambda /= scale;
-  return d;
-}
 
 // --- problem -----------------------------------------------------------------------------------
 
@@ -483,23 +395,12 @@ void ObcaNlpEvaluator::HessianValues(const Eigen::VectorXd& z, double sigma,
 }
 
 Eigen::MatrixXd ObcaNlpEvaluator::DenseJacobian(const Eigen::VectorXd& z) const {
-  std::vector<double> v(jac_row_.size());
-  JacobianValues(z, v.data());
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m_, n_);
-  for (size_t e = 0; e < v.size(); ++e) J(jac_row_[e], jac_col_[e]) += v[e];
-  return J;
+  return swarmpc::DenseJacobian(*this, z);
 }
 
 Eigen::MatrixXd ObcaNlpEvaluator::DenseHessian(const Eigen::VectorXd& z, double sigma,
                                                const Eigen::VectorXd& y) const {
-  std::vector<double> v(hess_row_.size());
-  HessianValues(z, sigma, y, v.data());
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n_, n_);
-  for (size_t e = 0; e < v.size(); ++e) {
-    H(hess_row_[e], hess_col_[e]) += v[e];
-    if (hess_row_[e] != hess_col_[e]) H(hess_col_[e], hess_row_[e]) += v[e];
-  }
-  return H;
+  return swarmpc::DenseHessian(*this, z, sigma, y);
 }
 
 void ObcaNlpEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eigen::VectorXd* g_lo,
@@ -537,6 +438,43 @@ void ObcaNlpEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eige
       }
     }
   }
+}
+
+void ObcaNlpEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo,
+                                  double* g_hi) const {
+  Eigen::VectorXd zl, zu, gl, gu;
+  Bounds(&zl, &zu, &gl, &gu);
+  Eigen::Map<Eigen::VectorXd>(z_lo, n_) = zl;
+  Eigen::Map<Eigen::VectorXd>(z_hi, n_) = zu;
+  Eigen::Map<Eigen::VectorXd>(g_lo, m_) = gl;
+  Eigen::Map<Eigen::VectorXd>(g_hi, m_) = gu;
+}
+
+bool ObcaNlpEvaluator::EvalObjective(const double* z, double* f) const {
+  *f = Objective(Eigen::Map<const Eigen::VectorXd>(z, n_));
+  return std::isfinite(*f);
+}
+
+bool ObcaNlpEvaluator::EvalGradient(const double* z, double* grad) const {
+  Eigen::Map<Eigen::VectorXd>(grad, n_) = Gradient(Eigen::Map<const Eigen::VectorXd>(z, n_));
+  return true;
+}
+
+bool ObcaNlpEvaluator::EvalConstraints(const double* z, double* g) const {
+  Eigen::Map<Eigen::VectorXd>(g, m_) = Constraints(Eigen::Map<const Eigen::VectorXd>(z, n_));
+  return true;
+}
+
+bool ObcaNlpEvaluator::EvalJacobian(const double* z, double* values) const {
+  JacobianValues(Eigen::Map<const Eigen::VectorXd>(z, n_), values);
+  return true;
+}
+
+bool ObcaNlpEvaluator::EvalHessian(const double* z, double sigma, const double* y,
+                                   double* values) const {
+  HessianValues(Eigen::Map<const Eigen::VectorXd>(z, n_), sigma,
+                Eigen::Map<const Eigen::VectorXd>(y, m_), values);
+  return true;
 }
 
 ObcaNlpSolution ObcaNlpEvaluator::HoldGuess() const {
@@ -679,155 +617,18 @@ std::string ObcaNlpSummary::BriefReport() const {
   return report;
 }
 
-namespace {
-
-using Ipopt::Index;
-using Ipopt::Number;
-
-class ObcaTnlp final : public Ipopt::TNLP {
- public:
-  const ObcaNlpEvaluator* eval = nullptr;
-  Eigen::VectorXd start_z, start_zl, start_zu, start_y;
-  bool have_duals = false;
-  std::optional<Clock::time_point> deadline;
-  bool budget_hit = false;
-  int iterations = 0;
-  bool have_result = false;
-  Eigen::VectorXd res_z, res_zl, res_zu, res_y;
-  double res_obj = 0.0;
-
-  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
-                    IndexStyleEnum& index_style) override {
-    n = eval->num_variables();
-    m = eval->num_constraints();
-    nnz_jac_g = eval->jacobian_nonzeros();
-    nnz_h_lag = eval->hessian_nonzeros();
-    index_style = C_STYLE;
-    return true;
-  }
-  bool get_bounds_info(Index n, Number* xl, Number* xu, Index m, Number* gl, Number* gu) override {
-    Eigen::VectorXd zl, zu, glo, ghi;
-    eval->Bounds(&zl, &zu, &glo, &ghi);
-    for (Index i = 0; i < n; ++i) {
-      xl[i] = ToIpopt(zl[i]);
-      xu[i] = ToIpopt(zu[i]);
-    }
-    for (Index i = 0; i < m; ++i) {
-      gl[i] = ToIpopt(glo[i]);
-      gu[i] = ToIpopt(ghi[i]);
-    }
-    return true;
-  }
-  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U,
-                          Index m, bool init_lambda, Number* lambda) override {
-    if ((init_z || init_lambda) && !have_duals) return false;
-    if (init_x) std::copy(start_z.data(), start_z.data() + n, x);
-    if (init_z) {
-      std::copy(start_zl.data(), start_zl.data() + n, z_L);
-      std::copy(start_zu.data(), start_zu.data() + n, z_U);
-    }
-    if (init_lambda) std::copy(start_y.data(), start_y.data() + m, lambda);
-    return true;
-  }
-  bool eval_f(Index n, const Number* x, bool, Number& obj_value) override {
-    obj_value = eval->Objective(Eigen::Map<const Eigen::VectorXd>(x, n));
-    return std::isfinite(obj_value);
-  }
-  bool eval_grad_f(Index n, const Number* x, bool, Number* grad_f) override {
-    Eigen::Map<Eigen::VectorXd>(grad_f, n) =
-        eval->Gradient(Eigen::Map<const Eigen::VectorXd>(x, n));
-    return true;
-  }
-  bool eval_g(Index n, const Number* x, bool, Index m, Number* g) override {
-    Eigen::Map<Eigen::VectorXd>(g, m) = eval->Constraints(Eigen::Map<const Eigen::VectorXd>(x, n));
-    return true;
-  }
-  bool eval_jac_g(Index n, const Number* x, bool, Index, Index, Index* iRow, Index* jCol,
-                  Number* values) override {
-    if (values == nullptr) {
-      std::copy(eval->jacobian_rows().begin(), eval->jacobian_rows().end(), iRow);
-      std::copy(eval->jacobian_cols().begin(), eval->jacobian_cols().end(), jCol);
-    } else {
-      eval->JacobianValues(Eigen::Map<const Eigen::VectorXd>(x, n), values);
-    }
-    return true;
-  }
-  bool eval_h(Index n, const Number* x, bool, Number obj_factor, Index m, const Number* lambda,
-              bool, Index, Index* iRow, Index* jCol, Number* values) override {
-    if (values == nullptr) {
-      std::copy(eval->hessian_rows().begin(), eval->hessian_rows().end(), iRow);
-      std::copy(eval->hessian_cols().begin(), eval->hessian_cols().end(), jCol);
-    } else {
-      const Eigen::VectorXd z =
-          x ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(x, n)) : Eigen::VectorXd::Zero(n);
-      const Eigen::VectorXd y = lambda
-                                    ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(lambda, m))
-                                    : Eigen::VectorXd::Zero(m);
-      eval->HessianValues(z, obj_factor, y, values);
-    }
-    return true;
-  }
-  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_L,
-                         const Number* z_U, Index m, const Number*, const Number* lambda,
-                         Number obj_value, const Ipopt::IpoptData*,
-                         Ipopt::IpoptCalculatedQuantities*) override {
-    res_z = Eigen::Map<const Eigen::VectorXd>(x, n);
-    res_zl = Eigen::Map<const Eigen::VectorXd>(z_L, n);
-    res_zu = Eigen::Map<const Eigen::VectorXd>(z_U, n);
-    res_y = Eigen::Map<const Eigen::VectorXd>(lambda, m);
-    res_obj = obj_value;
-    have_result = true;
-  }
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number,
-                             Number, Number, Number, Number, Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
-    iterations = iter;
-    if (deadline && Clock::now() > *deadline) {
-      budget_hit = true;
-      return false;
-    }
-    return true;
-  }
-};
-
-}  // namespace
-
 struct ObcaIpoptSolver::Impl {
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
-  bool initialized = false;
-  std::string output_file_open;
-  // Last solution (primal-dual) and the evaluator it belongs to (for shifting).
-  std::unique_ptr<ObcaNlpEvaluator> last_eval;
-  Eigen::VectorXd z, zl, zu, y;
-  bool have_previous = false;
+  IpoptNlpSolver ipopt;
+  ObcaWarmStart<ObcaNlpEvaluator> warm;
 };
 
-ObcaIpoptSolver::ObcaIpoptSolver() : impl_(std::make_unique<Impl>()) {
-  try {
-    impl_->app = new Ipopt::IpoptApplication(/*create_console_out=*/false);
-    Ipopt::SmartPtr<Ipopt::OptionsList> o = impl_->app->Options();
-    bool ok = o->SetIntegerValue("print_level", 0) && o->SetStringValue("sb", "yes") &&
-              o->SetStringValue("print_user_options", "no") &&
-              o->SetStringValue("linear_solver", "mumps") &&
-              o->SetStringValue("hessian_approximation", "exact");
-    std::istringstream no_options;
-    impl_->initialized = ok && impl_->app->Initialize(no_options) == Ipopt::Solve_Succeeded;
-  } catch (...) {
-    impl_->initialized = false;
-  }
-}
+ObcaIpoptSolver::ObcaIpoptSolver() : impl_(std::make_unique<Impl>()) {}
 
 ObcaIpoptSolver::~ObcaIpoptSolver() = default;
 
-void ObcaIpoptSolver::ShiftWarmStart() {
-  if (!impl_->have_previous || !impl_->last_eval) return;
-  impl_->last_eval->ShiftVariables(&impl_->z);
-  impl_->last_eval->ShiftVariables(&impl_->zl);
-  impl_->last_eval->ShiftVariables(&impl_->zu);
-  impl_->last_eval->ShiftRows(&impl_->y);
-}
+void ObcaIpoptSolver::ShiftWarmStart() { impl_->warm.Shift(); }
 
-void ObcaIpoptSolver::ResetWarmStart() { impl_->have_previous = false; }
+void ObcaIpoptSolver::ResetWarmStart() { impl_->warm.valid = false; }
 
 ObcaNlpSummary ObcaIpoptSolver::Solve(const ObcaNlpProblem& problem,
                                       const ObcaIpoptOptions& options, ObcaNlpSolution* solution) {
@@ -838,10 +639,6 @@ ObcaNlpSummary ObcaIpoptSolver::Solve(const ObcaNlpProblem& problem,
     summary.message = "solution is null";
     return summary;
   }
-  if (!impl_->initialized) {
-    summary.message = "IPOPT initialisation failed";
-    return summary;
-  }
   if (!problem.IsValid(&error)) {
     summary.message = "invalid problem: " + error;
     return summary;
@@ -850,127 +647,23 @@ ObcaNlpSummary ObcaIpoptSolver::Solve(const ObcaNlpProblem& problem,
     summary.message = "invalid options";
     return summary;
   }
-  try {
-    auto eval = std::make_unique<ObcaNlpEvaluator>(problem);
-    summary.num_variables = eval->num_variables();
-    summary.num_constraints = eval->num_constraints();
-    summary.jacobian_nonzeros = eval->jacobian_nonzeros();
-    summary.hessian_nonzeros = eval->hessian_nonzeros();
-
-    Ipopt::SmartPtr<ObcaTnlp> tnlp = new ObcaTnlp();
-    tnlp->eval = eval.get();
-    const bool warm =
-        options.warm_start && impl_->have_previous && impl_->z.size() == eval->num_variables() &&
-        impl_->y.size() == eval->num_constraints() && impl_->z.allFinite() && impl_->y.allFinite();
-    if (warm) {
-      tnlp->start_z = impl_->z;
-      tnlp->start_zl = impl_->zl;
-      tnlp->start_zu = impl_->zu;
-      tnlp->start_y = impl_->y;
-      tnlp->have_duals = true;
-    } else {
-      tnlp->start_z = eval->Pack(*solution);
-      tnlp->have_duals = false;
-    }
-    if (options.time_budget_s > 0 && std::isfinite(options.time_budget_s)) {
-      tnlp->deadline = start + std::chrono::duration_cast<Clock::duration>(
-                                   std::chrono::duration<double>(options.time_budget_s));
-    }
-
-    Ipopt::SmartPtr<Ipopt::OptionsList> o = impl_->app->Options();
-    o->SetNumericValue("tol", options.tolerance);
-    o->SetNumericValue("acceptable_tol", 100 * options.tolerance);
-    o->SetIntegerValue("max_iter", options.max_iterations);
-    o->SetStringValue("derivative_test", options.derivative_test);
-    if (options.derivative_test != "none") {
-      // The checker evaluates at a random point around the start (radius 10 by default), where
-      // a quadratic objective is ~1e4 and forward differences lose ~1e-3 to round-off.
-      o->SetNumericValue("point_perturbation_radius", 1.0);
-      o->SetNumericValue("derivative_test_perturbation", 1e-7);
-    }
-    o->SetStringValue("warm_start_init_point", warm ? "yes" : "no");
-    if (warm) {
-      o->SetNumericValue("mu_init", options.warm_mu_init);
-      o->SetNumericValue("warm_start_bound_push", 1e-6);
-      o->SetNumericValue("warm_start_bound_frac", 1e-6);
-      o->SetNumericValue("warm_start_slack_bound_push", 1e-6);
-      o->SetNumericValue("warm_start_slack_bound_frac", 1e-6);
-      o->SetNumericValue("warm_start_mult_bound_push", 1e-6);
-    } else {
-      o->SetNumericValue("mu_init", 0.1);
-    }
-    Ipopt::ApplicationReturnStatus status;
-    {
-      std::lock_guard lock(IpoptProcessLock());  // shared with the QP backend
-      if (!options.output_file.empty() && options.output_file != impl_->output_file_open) {
-        impl_->app->OpenOutputFile(options.output_file,
-                                   static_cast<Ipopt::EJournalLevel>(options.file_print_level));
-        impl_->output_file_open = options.output_file;
-      }
-      status = impl_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(tnlp)));
-    }
-    summary.iterations = tnlp->iterations;
-    Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = impl_->app->Statistics();
-    if (Ipopt::IsValid(stats)) summary.iterations = stats->IterationCount();
-    switch (status) {
-      case Ipopt::Solve_Succeeded:
-      case Ipopt::Solved_To_Acceptable_Level:
-        summary.status = NlpStatus::kSolved;
-        break;
-      case Ipopt::Maximum_Iterations_Exceeded:
-        summary.status = NlpStatus::kMaxIterations;
-        break;
-      case Ipopt::Infeasible_Problem_Detected:
-        summary.status = NlpStatus::kInfeasible;
-        break;
-      case Ipopt::Maximum_CpuTime_Exceeded:
-        summary.status = NlpStatus::kTimeBudgetExceeded;
-        break;
-      case Ipopt::User_Requested_Stop:
-        summary.status =
-            tnlp->budget_hit ? NlpStatus::kTimeBudgetExceeded : NlpStatus::kNumericalError;
-        break;
-      default:
-        summary.status = NlpStatus::kNumericalError;
-        break;
-    }
-    summary.message = "IPOPT status " + std::to_string(static_cast<int>(status));
-    if (tnlp->have_result && tnlp->res_z.allFinite()) {
-      eval->Unpack(tnlp->res_z, solution);
-      summary.objective = solution->objective;
-      Eigen::VectorXd zl, zu, glo, ghi;
-      eval->Bounds(&zl, &zu, &glo, &ghi);
-      const Eigen::VectorXd g = eval->Constraints(tnlp->res_z);
-      double viol = 0.0;
-      for (int r = 0; r < g.size(); ++r) viol = std::max({viol, glo[r] - g[r], g[r] - ghi[r]});
-      summary.constraint_violation = viol;
-      if (summary.ok()) {
-        impl_->z = tnlp->res_z;
-        impl_->zl = tnlp->res_zl;
-        impl_->zu = tnlp->res_zu;
-        impl_->y = tnlp->res_y;
-        impl_->have_previous = true;
-        impl_->last_eval = std::move(eval);
-      } else {
-        impl_->have_previous = false;
-      }
-    } else {
-      if (summary.ok()) summary.status = NlpStatus::kNumericalError;
-      impl_->have_previous = false;
-    }
-  } catch (const std::exception& e) {
-    summary.status = NlpStatus::kNumericalError;
-    summary.message = std::string("exception: ") + e.what();
-    impl_->have_previous = false;
-  } catch (...) {
-    summary.status = NlpStatus::kNumericalError;
-    summary.message = "unknown exception";
-    impl_->have_previous = false;
-  }
-  summary.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
-  if (!summary.ok() && LogEnabled(LogLevel::kDebug)) {
-    Log(LogLevel::kDebug, "ObcaIpoptSolver: " + summary.BriefReport());
-  }
+  // The stored point fits when the sizes agree.
+  auto fits = [](const ObcaNlpEvaluator& eval, const ObcaWarmStart<ObcaNlpEvaluator>& warm) {
+    return warm.point.z.size() == eval.num_variables() &&
+           warm.point.y.size() == eval.num_constraints();
+  };
+  // Largest row violation.
+  auto violation = [](const ObcaNlpEvaluator& eval, const Eigen::VectorXd& z) {
+    Eigen::VectorXd zl, zu, glo, ghi;
+    eval.Bounds(&zl, &zu, &glo, &ghi);
+    const Eigen::VectorXd g = eval.Constraints(z);
+    double viol = 0.0;
+    for (int r = 0; r < g.size(); ++r) viol = std::max({viol, glo[r] - g[r], g[r] - ghi[r]});
+    return viol;
+  };
+  SolveObcaNlp(&impl_->ipopt, &impl_->warm, problem, options, start, fits, violation, solution,
+               &summary);
+  FinishObcaSummary("ObcaIpoptSolver", start, &summary);
   return summary;
 }
 

@@ -2,34 +2,19 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <coin/IpIpoptApplication.hpp>
-#include <coin/IpSolveStatistics.hpp>
-#include <coin/IpTNLP.hpp>
-#include <cstdio>
-#include <functional>
 #include <limits>
-#include <mutex>
-#include <optional>
-#include <sstream>
+#include <string>
+#include <vector>
 
-#include "swarmpc/common/log.h"
-#include "swarmpc/qp/ipopt_qp_solver.h"
 #include "swarmpc/risk/risk_measures.h"
 
 namespace swarmpc {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kIpoptInf = 1e20;
-
-double ToIpopt(double bound) { return std::clamp(bound, -kIpoptInf, kIpoptInf); }
 
 bool HasFiniteBound(double lo, double hi) { return lo > -kInf || hi < kInf; }
-
-bool IsCvarType(RiskType type) { return type == RiskType::kCvar || type == RiskType::kDrCvar; }
 
 }  // namespace
 
@@ -269,8 +254,8 @@ double RiskObcaEvaluator::Objective(const double* z) const {
   return f;
 }
 
-void RiskObcaEvaluator::EvalGradient(const double* z, double* grad) const {
-  if (!valid_) return;
+bool RiskObcaEvaluator::EvalGradient(const double* z, double* grad) const {
+  if (!valid_) return false;
   Eigen::Map<Eigen::VectorXd> gv(grad, n_);
   gv.setZero();
   const OcpQp& qp = problem_.qp;
@@ -294,10 +279,11 @@ void RiskObcaEvaluator::EvalGradient(const double* z, double* grad) const {
       gv[g.sigma] = ko.slack_l2 * z[g.sigma] + ko.slack_l1;
     }
   }
+  return true;
 }
 
-void RiskObcaEvaluator::EvalConstraints(const double* z, double* g) const {
-  if (!valid_) return;
+bool RiskObcaEvaluator::EvalConstraints(const double* z, double* g) const {
+  if (!valid_) return false;
   Eigen::Map<Eigen::VectorXd> gv(g, m_);
   const OcpQp& qp = problem_.qp;
   const double alpha = problem_.risk.alpha;
@@ -362,6 +348,7 @@ void RiskObcaEvaluator::EvalConstraints(const double* z, double* g) const {
       }
     }
   }
+  return true;
 }
 
 Eigen::VectorXd RiskObcaEvaluator::Gradient(const Eigen::VectorXd& z) const {
@@ -546,23 +533,12 @@ void RiskObcaEvaluator::HessianValues(const double* z, double sigma_f, const dou
 }
 
 Eigen::MatrixXd RiskObcaEvaluator::DenseJacobian(const Eigen::VectorXd& z) const {
-  std::vector<double> v(jac_row_.size());
-  JacobianValues(z.data(), v.data());
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m_, n_);
-  for (size_t e = 0; e < v.size(); ++e) J(jac_row_[e], jac_col_[e]) += v[e];
-  return J;
+  return swarmpc::DenseJacobian(*this, z);
 }
 
 Eigen::MatrixXd RiskObcaEvaluator::DenseHessian(const Eigen::VectorXd& z, double sigma_f,
                                                 const Eigen::VectorXd& y) const {
-  std::vector<double> v(hess_row_.size());
-  HessianValues(z.data(), sigma_f, y.data(), v.data());
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n_, n_);
-  for (size_t e = 0; e < v.size(); ++e) {
-    H(hess_row_[e], hess_col_[e]) += v[e];
-    if (hess_row_[e] != hess_col_[e]) H(hess_col_[e], hess_row_[e]) += v[e];
-  }
-  return H;
+  return swarmpc::DenseHessian(*this, z, sigma_f, y);
 }
 
 void RiskObcaEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eigen::VectorXd* g_lo,
@@ -616,6 +592,32 @@ void RiskObcaEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eig
   }
 }
 
+void RiskObcaEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo,
+                                   double* g_hi) const {
+  Eigen::VectorXd zl, zu, gl, gu;
+  Bounds(&zl, &zu, &gl, &gu);
+  Eigen::Map<Eigen::VectorXd>(z_lo, n_) = zl;
+  Eigen::Map<Eigen::VectorXd>(z_hi, n_) = zu;
+  Eigen::Map<Eigen::VectorXd>(g_lo, m_) = gl;
+  Eigen::Map<Eigen::VectorXd>(g_hi, m_) = gu;
+}
+
+bool RiskObcaEvaluator::EvalObjective(const double* z, double* f) const {
+  *f = Objective(z);
+  return std::isfinite(*f);
+}
+
+bool RiskObcaEvaluator::EvalJacobian(const double* z, double* values) const {
+  JacobianValues(z, values);
+  return valid_;
+}
+
+bool RiskObcaEvaluator::EvalHessian(const double* z, double sigma_f, const double* y,
+                                    double* values) const {
+  HessianValues(z, sigma_f, y, values);
+  return valid_;
+}
+
 double RiskObcaEvaluator::ConstraintViolation(const Eigen::VectorXd& z) const {
   Eigen::VectorXd zl, zu, gl, gu;
   Bounds(&zl, &zu, &gl, &gu);
@@ -624,539 +626,6 @@ double RiskObcaEvaluator::ConstraintViolation(const Eigen::VectorXd& z) const {
   for (int r = 0; r < m_; ++r) viol = std::max({viol, gl[r] - g[r], g[r] - gu[r]});
   for (int i = 0; i < n_; ++i) viol = std::max({viol, zl[i] - z[i], z[i] - zu[i]});
   return viol;
-}
-
-RiskObcaSolution RiskObcaEvaluator::HoldGuess() const {
-  RiskObcaSolution s;
-  s.x.assign(static_cast<size_t>(horizon_) + 1, problem_.qp.x0);
-  s.u.assign(static_cast<size_t>(horizon_), Eigen::VectorXd::Zero(nu_));
-  return s;
-}
-
-Eigen::VectorXd RiskObcaEvaluator::Pack(const RiskObcaSolution& guess) const {
-  Eigen::VectorXd z = Eigen::VectorXd::Zero(n_);
-  if (!valid_) return z;
-  const size_t nh = static_cast<size_t>(horizon_);
-  const bool primal_ok = [&] {
-    if (guess.x.size() != nh + 1 || guess.u.size() != nh) return false;
-    for (const auto& v : guess.x) {
-      if (v.size() != nx_ || !v.allFinite()) return false;
-    }
-    for (const auto& v : guess.u) {
-      if (v.size() != nu_ || !v.allFinite()) return false;
-    }
-    return true;
-  }();
-  const RiskObcaSolution hold = primal_ok ? RiskObcaSolution{} : HoldGuess();
-  const RiskObcaSolution& gs = primal_ok ? guess : hold;
-  const double alpha = problem_.risk.alpha;
-  const double theta = problem_.risk.theta;
-  const double eps2 = problem_.chance_epsilon * problem_.chance_epsilon;
-  for (int l = 1; l <= horizon_; ++l) {
-    const Block& b = blocks_[static_cast<size_t>(l - 1)];
-    const OcpQpStage& st = problem_.qp.stages[static_cast<size_t>(l)];
-    const Eigen::VectorXd& x = gs.x[static_cast<size_t>(l)];
-    z.segment(b.x, nx_) = x;
-    z.segment(b.u, nu_) = gs.u[static_cast<size_t>(l - 1)];
-    for (size_t s = 0; s < b.sx_state.size(); ++s) {
-      const int k = b.sx_state[s];
-      z[b.sx_var[s]] = std::max({0.0, st.x_lo[k] - x[k], x[k] - st.x_hi[k]});
-    }
-    const Vec3 p = x.head<3>();
-    for (size_t a = 0; a < problem_.keep_outs.size(); ++a) {
-      const Group& grp = groups_[static_cast<size_t>(l - 1)][a];
-      const RiskKeepOut& ko = problem_.keep_outs[a];
-      const Polytope& shape = *ko.shape;
-      const Eigen::MatrixX3d& G = shape.A();
-      const int nf = grp.nf;
-      const Vec3& c = ko.centers[static_cast<size_t>(l - 1)];
-      const RiskObcaGroup* old = nullptr;
-      if (primal_ok && gs.groups.size() == problem_.keep_outs.size() && gs.groups[a].size() == nh) {
-        const RiskObcaGroup& o = gs.groups[a][static_cast<size_t>(l - 1)];
-        const size_t nl = IsCvarType(grp.type) ? static_cast<size_t>(grp.num_samples) : 1;
-        bool fits = o.type == grp.type && o.lambda.size() == nl &&
-                    (!IsCvarType(grp.type) || o.s.size() == nl);
-        for (const auto& lam : o.lambda) fits = fits && lam.size() == nf && lam.allFinite();
-        if (fits) old = &o;
-      }
-      double top = 0.0;  // value of the top row without σ, in "≤ 0" form
-      if (grp.type == RiskType::kDeterministic || grp.type == RiskType::kChance) {
-        const Vec3 shift = grp.type == RiskType::kChance ? Vec3(c + grp.mean) : c;
-        const Eigen::VectorXd lam = old ? Eigen::VectorXd(old->lambda[0].cwiseMax(0.0))
-                                        : ComputePolytopeDual(shape, p - shift).lambda;
-        z.segment(grp.lam, nf) = lam;
-        double dist = (G * p - grp.offsets.col(0)).dot(lam);
-        if (grp.type == RiskType::kChance) {
-          const Vec3 n = G.transpose() * lam;
-          dist -= kappa_ * std::sqrt(n.dot(grp.cov * n) + eps2);
-        }
-        top = ko.d_min - dist;
-      } else {
-        const int S = grp.num_samples;
-        std::vector<double> loss(static_cast<size_t>(S));
-        for (int i = 0; i < S; ++i) {
-          const int sv = grp.sample + i * (1 + nf);
-          const Eigen::VectorXd lam =
-              old ? Eigen::VectorXd(old->lambda[static_cast<size_t>(i)].cwiseMax(0.0))
-                  : ComputePolytopeDual(shape, p - c - grp.samples[static_cast<size_t>(i)]).lambda;
-          z.segment(sv + 1, nf) = lam;
-          loss[static_cast<size_t>(i)] = ko.d_min - (G * p - grp.offsets.col(i)).dot(lam);
-        }
-        const double lam_theta = old ? std::clamp(old->lambda_theta, 0.0, 1.0) : 1.0;
-        double t = 0.0;
-        if (old) {
-          t = old->t;
-        } else {
-          t = -EmpiricalVar(loss, alpha);
-        }
-        z[grp.t] = t;
-        if (grp.lam_theta >= 0) z[grp.lam_theta] = lam_theta;
-        double sum_s = 0.0;
-        for (int i = 0; i < S; ++i) {
-          const int sv = grp.sample + i * (1 + nf);
-          const double s = std::max(0.0, loss[static_cast<size_t>(i)] + t);
-          z[sv] = s;
-          sum_s += s;
-        }
-        top = (grp.lam_theta >= 0 ? theta / alpha * lam_theta : 0.0) - t + sum_s / (alpha * S);
-      }
-      if (grp.sigma >= 0) z[grp.sigma] = std::max(0.0, top);
-    }
-  }
-  return z;
-}
-
-void RiskObcaEvaluator::Unpack(const Eigen::VectorXd& z, RiskObcaSolution* solution) const {
-  const size_t nh = static_cast<size_t>(horizon_);
-  const size_t nk = problem_.keep_outs.size();
-  solution->x.assign(nh + 1, problem_.qp.x0);
-  solution->u.assign(nh, Eigen::VectorXd::Zero(nu_));
-  solution->groups.assign(nk, std::vector<RiskObcaGroup>(nh));
-  solution->objective = 0.0;
-  if (!valid_ || z.size() != n_) return;
-  const double alpha = problem_.risk.alpha;
-  const double theta = problem_.risk.theta;
-  const double eps2 = problem_.chance_epsilon * problem_.chance_epsilon;
-  for (int l = 1; l <= horizon_; ++l) {
-    const Block& b = blocks_[static_cast<size_t>(l - 1)];
-    const size_t ls = static_cast<size_t>(l);
-    solution->x[ls] = z.segment(b.x, nx_);
-    solution->u[ls - 1] = z.segment(b.u, nu_);
-    const Vec3 p = z.segment<3>(b.x);
-    for (size_t a = 0; a < nk; ++a) {
-      const Group& grp = groups_[ls - 1][a];
-      const RiskKeepOut& ko = problem_.keep_outs[a];
-      const Vec3& c = ko.centers[ls - 1];
-      RiskObcaGroup& out = solution->groups[a][ls - 1];
-      out.type = grp.type;
-      out.num_samples = grp.num_samples;
-      out.slack = grp.sigma >= 0 ? z[grp.sigma] : 0.0;
-      out.lambda.clear();
-      out.s.clear();
-      const double loss0 = ko.d_min - ko.shape->SignedDistance(p - c);
-      out.max_sample_loss = grp.samples.empty() ? loss0 : -kInf;
-      for (const Vec3& w : grp.samples) {
-        out.max_sample_loss =
-            std::max(out.max_sample_loss, ko.d_min - ko.shape->SignedDistance(p - c - w));
-      }
-      if (grp.type == RiskType::kDeterministic || grp.type == RiskType::kChance) {
-        out.lambda.push_back(z.segment(grp.lam, grp.nf));
-        out.risk = loss0;
-        if (grp.type == RiskType::kChance) {
-          const PolytopeDual dual = ComputePolytopeDual(*ko.shape, p - c - grp.mean);
-          out.risk = ko.d_min - (dual.distance -
-                                 kappa_ * std::sqrt(dual.normal.dot(grp.cov * dual.normal) + eps2));
-        }
-      } else {
-        out.t = z[grp.t];
-        out.lambda_theta = grp.lam_theta >= 0 ? z[grp.lam_theta] : 0.0;
-        std::vector<double> loss;
-        for (int i = 0; i < grp.num_samples; ++i) {
-          const int sv = grp.sample + i * (1 + grp.nf);
-          out.s.push_back(z[sv]);
-          out.lambda.push_back(z.segment(sv + 1, grp.nf));
-          loss.push_back(ko.d_min -
-                         ko.shape->SignedDistance(p - c - grp.samples[static_cast<size_t>(i)]));
-        }
-        out.risk =
-            EmpiricalCvar(loss, alpha) + (grp.type == RiskType::kDrCvar ? theta / alpha : 0.0);
-      }
-    }
-  }
-  solution->objective = Objective(z.data());
-}
-
-void RiskObcaEvaluator::ShiftVariables(Eigen::VectorXd* z) const {
-  if (!valid_ || z->size() != n_) return;
-  for (int l = 1; l < horizon_; ++l) {
-    const Block& to = blocks_[static_cast<size_t>(l - 1)];
-    const Block& from = blocks_[static_cast<size_t>(l)];
-    z->segment(to.x, nx_) = z->segment(from.x, nx_).eval();
-    z->segment(to.u, nu_) = z->segment(from.u, nu_).eval();
-    if (to.sx_state == from.sx_state && !to.sx_var.empty()) {
-      const int count = static_cast<int>(to.sx_var.size());
-      z->segment(to.sx_var[0], count) = z->segment(from.sx_var[0], count).eval();
-    }
-    for (size_t a = 0; a < problem_.keep_outs.size(); ++a) {
-      const Group& gt = groups_[static_cast<size_t>(l - 1)][a];
-      const Group& gf = groups_[static_cast<size_t>(l)][a];
-      if (gt.type != gf.type || gt.nvar != gf.nvar) continue;
-      z->segment(gt.var, gt.nvar) = z->segment(gf.var, gf.nvar).eval();
-    }
-  }
-}
-
-void RiskObcaEvaluator::ShiftRows(Eigen::VectorXd* y) const {
-  if (!valid_ || y->size() != m_) return;
-  for (int l = 1; l < horizon_; ++l) {
-    const Block& to = blocks_[static_cast<size_t>(l - 1)];
-    const Block& from = blocks_[static_cast<size_t>(l)];
-    const bool same_rows = to.sx_up.size() == from.sx_up.size() &&
-                           std::equal(to.sx_up.begin(), to.sx_up.end(), from.sx_up.begin(),
-                                      [](int p, int q) { return (p < 0) == (q < 0); }) &&
-                           std::equal(to.sx_lo.begin(), to.sx_lo.end(), from.sx_lo.begin(),
-                                      [](int p, int q) { return (p < 0) == (q < 0); });
-    if (same_rows && to.nrow == from.nrow) {
-      y->segment(to.row, to.nrow) = y->segment(from.row, from.nrow).eval();
-    } else {
-      y->segment(to.row, nx_) = y->segment(from.row, nx_).eval();
-    }
-    for (size_t a = 0; a < problem_.keep_outs.size(); ++a) {
-      const Group& gt = groups_[static_cast<size_t>(l - 1)][a];
-      const Group& gf = groups_[static_cast<size_t>(l)][a];
-      if (gt.type != gf.type || gt.nrow != gf.nrow) continue;
-      y->segment(gt.row, gt.nrow) = y->segment(gf.row, gf.nrow).eval();
-    }
-  }
-}
-
-// --- IPOPT --------------------------------------------------------------------------------------
-
-bool RiskObcaIpoptOptions::IsValid(std::string* error) const {
-  auto fail = [error](const char* message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
-  if (!(tolerance > 0) || !std::isfinite(tolerance)) return fail("tolerance must be > 0");
-  if (max_iterations <= 0) return fail("max_iterations must be > 0");
-  if (std::isnan(time_budget_s)) return fail("time_budget_s is NaN");
-  if (!(warm_mu_init > 0)) return fail("warm_mu_init must be > 0");
-  if (!(bound_relax_factor >= 0) || !std::isfinite(bound_relax_factor)) {
-    return fail("bound_relax_factor must be finite and >= 0");
-  }
-  if (derivative_test != "none" && derivative_test != "first-order" &&
-      derivative_test != "second-order") {
-    return fail("derivative_test must be none, first-order or second-order");
-  }
-  if (error != nullptr) error->clear();
-  return true;
-}
-
-std::string RiskObcaSummary::BriefReport() const {
-  char buffer[320];
-  std::snprintf(buffer, sizeof(buffer),
-                "risk NLP %s: %d iterations%s, objective %.9e, violation %.2e, %.3f ms, %d "
-                "variables, %d constraints, %d + %d nonzeros",
-                ToString(status), iterations, warm_started ? " (warm)" : "", objective,
-                constraint_violation, solve_time_s * 1e3, num_variables, num_constraints,
-                jacobian_nonzeros, hessian_nonzeros);
-  std::string report(buffer);
-  if (!message.empty()) report += std::string(" (") + message + ")";
-  return report;
-}
-
-namespace {
-
-using Ipopt::Index;
-using Ipopt::Number;
-
-/// The IPOPT adapter (as in obca_nlp.cc), evaluating in place on IPOPT's arrays.
-class RiskObcaTnlp final : public Ipopt::TNLP {
- public:
-  const RiskObcaEvaluator* eval = nullptr;
-  Eigen::VectorXd start_z, start_zl, start_zu, start_y;
-  bool have_duals = false;
-  std::optional<Clock::time_point> deadline;
-  bool budget_hit = false;
-  int iterations = 0;
-  bool have_result = false;
-  Eigen::VectorXd res_z, res_zl, res_zu, res_y;
-
-  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
-                    IndexStyleEnum& index_style) override {
-    n = eval->num_variables();
-    m = eval->num_constraints();
-    nnz_jac_g = eval->jacobian_nonzeros();
-    nnz_h_lag = eval->hessian_nonzeros();
-    index_style = C_STYLE;
-    return true;
-  }
-  bool get_bounds_info(Index n, Number* xl, Number* xu, Index m, Number* gl, Number* gu) override {
-    Eigen::VectorXd zl, zu, glo, ghi;
-    eval->Bounds(&zl, &zu, &glo, &ghi);
-    for (Index i = 0; i < n; ++i) {
-      xl[i] = ToIpopt(zl[i]);
-      xu[i] = ToIpopt(zu[i]);
-    }
-    for (Index i = 0; i < m; ++i) {
-      gl[i] = ToIpopt(glo[i]);
-      gu[i] = ToIpopt(ghi[i]);
-    }
-    return true;
-  }
-  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U,
-                          Index m, bool init_lambda, Number* lambda) override {
-    if ((init_z || init_lambda) && !have_duals) return false;
-    if (init_x) std::copy(start_z.data(), start_z.data() + n, x);
-    if (init_z) {
-      std::copy(start_zl.data(), start_zl.data() + n, z_L);
-      std::copy(start_zu.data(), start_zu.data() + n, z_U);
-    }
-    if (init_lambda) std::copy(start_y.data(), start_y.data() + m, lambda);
-    return true;
-  }
-  bool eval_f(Index, const Number* x, bool, Number& obj_value) override {
-    obj_value = eval->Objective(x);
-    return std::isfinite(obj_value);
-  }
-  bool eval_grad_f(Index, const Number* x, bool, Number* grad_f) override {
-    eval->EvalGradient(x, grad_f);
-    return true;
-  }
-  bool eval_g(Index, const Number* x, bool, Index, Number* g) override {
-    eval->EvalConstraints(x, g);
-    return true;
-  }
-  bool eval_jac_g(Index, const Number* x, bool, Index, Index, Index* iRow, Index* jCol,
-                  Number* values) override {
-    if (values == nullptr) {
-      std::copy(eval->jacobian_rows().begin(), eval->jacobian_rows().end(), iRow);
-      std::copy(eval->jacobian_cols().begin(), eval->jacobian_cols().end(), jCol);
-    } else {
-      eval->JacobianValues(x, values);
-    }
-    return true;
-  }
-  bool eval_h(Index n, const Number* x, bool, Number obj_factor, Index m, const Number* lambda,
-              bool, Index, Index* iRow, Index* jCol, Number* values) override {
-    if (values == nullptr) {
-      std::copy(eval->hessian_rows().begin(), eval->hessian_rows().end(), iRow);
-      std::copy(eval->hessian_cols().begin(), eval->hessian_cols().end(), jCol);
-      return true;
-    }
-    if (x != nullptr && lambda != nullptr) {
-      eval->HessianValues(x, obj_factor, lambda, values);
-    } else {
-      const Eigen::VectorXd z =
-          x ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(x, n)) : Eigen::VectorXd::Zero(n);
-      const Eigen::VectorXd y = lambda
-                                    ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(lambda, m))
-                                    : Eigen::VectorXd::Zero(m);
-      eval->HessianValues(z.data(), obj_factor, y.data(), values);
-    }
-    return true;
-  }
-  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_L,
-                         const Number* z_U, Index m, const Number*, const Number* lambda, Number,
-                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
-    res_z = Eigen::Map<const Eigen::VectorXd>(x, n);
-    res_zl = Eigen::Map<const Eigen::VectorXd>(z_L, n);
-    res_zu = Eigen::Map<const Eigen::VectorXd>(z_U, n);
-    res_y = Eigen::Map<const Eigen::VectorXd>(lambda, m);
-    have_result = true;
-  }
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number,
-                             Number, Number, Number, Number, Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
-    iterations = iter;
-    if (deadline && Clock::now() > *deadline) {
-      budget_hit = true;
-      return false;
-    }
-    return true;
-  }
-};
-
-}  // namespace
-
-struct RiskObcaIpoptSolver::Impl {
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
-  bool initialized = false;
-  std::string output_file_open;
-  // Last solution (primal-dual) and the evaluator it belongs to (for shifting and for
-  // checking that a new problem has the same layout).
-  std::unique_ptr<RiskObcaEvaluator> last_eval;
-  Eigen::VectorXd z, zl, zu, y;
-  bool have_previous = false;
-};
-
-RiskObcaIpoptSolver::RiskObcaIpoptSolver() : impl_(std::make_unique<Impl>()) {
-  try {
-    impl_->app = new Ipopt::IpoptApplication(/*create_console_out=*/false);
-    Ipopt::SmartPtr<Ipopt::OptionsList> o = impl_->app->Options();
-    bool ok = o->SetIntegerValue("print_level", 0) && o->SetStringValue("sb", "yes") &&
-              o->SetStringValue("print_user_options", "no") &&
-              o->SetStringValue("linear_solver", "mumps") &&
-              o->SetStringValue("hessian_approximation", "exact");
-    std::istringstream no_options;
-    impl_->initialized = ok && impl_->app->Initialize(no_options) == Ipopt::Solve_Succeeded;
-  } catch (...) {
-    impl_->initialized = false;
-  }
-}
-
-RiskObcaIpoptSolver::~RiskObcaIpoptSolver() = default;
-
-void RiskObcaIpoptSolver::ShiftWarmStart() {
-  if (!impl_->have_previous || !impl_->last_eval) return;
-  impl_->last_eval->ShiftVariables(&impl_->z);
-  impl_->last_eval->ShiftVariables(&impl_->zl);
-  impl_->last_eval->ShiftVariables(&impl_->zu);
-  impl_->last_eval->ShiftRows(&impl_->y);
-}
-
-void RiskObcaIpoptSolver::ResetWarmStart() { impl_->have_previous = false; }
-
-RiskObcaSummary RiskObcaIpoptSolver::Solve(const RiskObcaProblem& problem,
-                                           const RiskObcaIpoptOptions& options,
-                                           RiskObcaSolution* solution) {
-  const Clock::time_point start = Clock::now();
-  RiskObcaSummary summary;
-  std::string error;
-  if (solution == nullptr) {
-    summary.message = "solution is null";
-    return summary;
-  }
-  if (!impl_->initialized) {
-    summary.message = "IPOPT initialisation failed";
-    return summary;
-  }
-  if (!problem.IsValid(&error)) {
-    summary.message = "invalid problem: " + error;
-    return summary;
-  }
-  if (!options.IsValid(&error)) {
-    summary.message = "invalid options: " + error;
-    return summary;
-  }
-  try {
-    auto eval = std::make_unique<RiskObcaEvaluator>(problem);
-    summary.num_variables = eval->num_variables();
-    summary.num_constraints = eval->num_constraints();
-    summary.jacobian_nonzeros = eval->jacobian_nonzeros();
-    summary.hessian_nonzeros = eval->hessian_nonzeros();
-
-    Ipopt::SmartPtr<RiskObcaTnlp> tnlp = new RiskObcaTnlp();
-    tnlp->eval = eval.get();
-    const bool warm = options.warm_start && impl_->have_previous && impl_->last_eval &&
-                      impl_->last_eval->layout_signature() == eval->layout_signature() &&
-                      impl_->z.allFinite() && impl_->y.allFinite();
-    summary.warm_started = warm;
-    if (warm) {
-      tnlp->start_z = impl_->z;
-      tnlp->start_zl = impl_->zl;
-      tnlp->start_zu = impl_->zu;
-      tnlp->start_y = impl_->y;
-      tnlp->have_duals = true;
-    } else {
-      tnlp->start_z = eval->Pack(*solution);
-      tnlp->have_duals = false;
-    }
-    if (options.time_budget_s > 0 && std::isfinite(options.time_budget_s)) {
-      tnlp->deadline = start + std::chrono::duration_cast<Clock::duration>(
-                                   std::chrono::duration<double>(options.time_budget_s));
-    }
-
-    Ipopt::SmartPtr<Ipopt::OptionsList> o = impl_->app->Options();
-    o->SetNumericValue("tol", options.tolerance);
-    o->SetNumericValue("acceptable_tol", 100 * options.tolerance);
-    o->SetIntegerValue("max_iter", options.max_iterations);
-    o->SetNumericValue("bound_relax_factor", options.bound_relax_factor);
-    o->SetStringValue("derivative_test", options.derivative_test);
-    if (options.derivative_test != "none") {
-      o->SetNumericValue("point_perturbation_radius", 1.0);
-      o->SetNumericValue("derivative_test_perturbation", 1e-7);
-    }
-    o->SetStringValue("warm_start_init_point", warm ? "yes" : "no");
-    if (warm) {
-      o->SetNumericValue("mu_init", options.warm_mu_init);
-      o->SetNumericValue("warm_start_bound_push", 1e-6);
-      o->SetNumericValue("warm_start_bound_frac", 1e-6);
-      o->SetNumericValue("warm_start_slack_bound_push", 1e-6);
-      o->SetNumericValue("warm_start_slack_bound_frac", 1e-6);
-      o->SetNumericValue("warm_start_mult_bound_push", 1e-6);
-    } else {
-      o->SetNumericValue("mu_init", 0.1);
-    }
-    Ipopt::ApplicationReturnStatus status;
-    {
-      // IPOPT 3.11's MUMPS keeps static state: one IPOPT solve per process at a time.
-      std::lock_guard lock(IpoptProcessLock());
-      if (!options.output_file.empty() && options.output_file != impl_->output_file_open) {
-        impl_->app->OpenOutputFile(options.output_file,
-                                   static_cast<Ipopt::EJournalLevel>(options.file_print_level));
-        impl_->output_file_open = options.output_file;
-      }
-      status = impl_->app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(tnlp)));
-    }
-    summary.iterations = tnlp->iterations;
-    Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = impl_->app->Statistics();
-    if (Ipopt::IsValid(stats)) summary.iterations = stats->IterationCount();
-    switch (status) {
-      case Ipopt::Solve_Succeeded:
-      case Ipopt::Solved_To_Acceptable_Level:
-        summary.status = NlpStatus::kSolved;
-        break;
-      case Ipopt::Maximum_Iterations_Exceeded:
-        summary.status = NlpStatus::kMaxIterations;
-        break;
-      case Ipopt::Infeasible_Problem_Detected:
-        summary.status = NlpStatus::kInfeasible;
-        break;
-      case Ipopt::Maximum_CpuTime_Exceeded:
-        summary.status = NlpStatus::kTimeBudgetExceeded;
-        break;
-      case Ipopt::User_Requested_Stop:
-        summary.status =
-            tnlp->budget_hit ? NlpStatus::kTimeBudgetExceeded : NlpStatus::kNumericalError;
-        break;
-      default:
-        summary.status = NlpStatus::kNumericalError;
-        break;
-    }
-    summary.message = "IPOPT status " + std::to_string(static_cast<int>(status));
-    if (tnlp->have_result && tnlp->res_z.allFinite()) {
-      eval->Unpack(tnlp->res_z, solution);
-      summary.objective = solution->objective;
-      summary.constraint_violation = eval->ConstraintViolation(tnlp->res_z);
-      if (summary.ok()) {
-        impl_->z = tnlp->res_z;
-        impl_->zl = tnlp->res_zl;
-        impl_->zu = tnlp->res_zu;
-        impl_->y = tnlp->res_y;
-        impl_->have_previous = true;
-        impl_->last_eval = std::move(eval);
-      } else {
-        impl_->have_previous = false;
-      }
-    } else {
-      if (summary.ok()) summary.status = NlpStatus::kNumericalError;
-      impl_->have_previous = false;
-    }
-  } catch (const std::exception& e) {
-    summary.status = NlpStatus::kNumericalError;
-    summary.message = std::string("exception: ") + e.what();
-    impl_->have_previous = false;
-  } catch (...) {
-    summary.status = NlpStatus::kNumericalError;
-    summary.message = "unknown exception";
-    impl_->have_previous = false;
-  }
-  summary.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
-  if (!summary.ok() && LogEnabled(LogLevel::kDebug)) {
-    Log(LogLevel::kDebug, "RiskObcaIpoptSolver: " + summary.BriefReport());
-  }
-  return summary;
 }
 
 }  // namespace swarmpc

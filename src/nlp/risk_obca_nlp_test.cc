@@ -13,6 +13,7 @@
 #include "swarmpc/common/finite_difference.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/vehicle.h"
+#include "swarmpc/nlp/obca_nlp.h"
 #include "swarmpc/risk/risk_measures.h"
 
 namespace swarmpc {

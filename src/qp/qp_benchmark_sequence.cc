@@ -21,6 +21,7 @@
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/multirotor_model.h"
 #include "swarmpc/dynamics/vehicle.h"
+#include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/qp/qp_benchmark.h"
 #include "swarmpc/qp/riccati_qp_solver.h"
 

@@ -2,12 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
-#include <memory>
-#include <new>
 #include <string>
-
-#include "swarmpc/qp/ipopt_qp_solver.h"
-#include "swarmpc/qp/riccati_qp_solver.h"
 
 namespace swarmpc {
 
@@ -55,16 +50,6 @@ std::string QpSummary::BriefReport() const {
   std::string report(buffer);
   if (!message.empty()) report += " (" + message + ")";
   return report;
-}
-
-std::unique_ptr<QpSolver> MakeQpSolver(const std::string& name) {
-  try {
-    if (name == "ipopt") return std::make_unique<IpoptQpSolver>();
-    if (name == "riccati") return std::make_unique<RiccatiQpSolver>();
-  } catch (const std::bad_alloc&) {
-    return nullptr;
-  }
-  return nullptr;
 }
 
 }  // namespace swarmpc

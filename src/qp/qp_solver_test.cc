@@ -60,13 +60,5 @@ TEST(QpSummaryTest, BriefReportHasStatusNumbersAndMessage) {
   EXPECT_TRUE(s.ok());
 }
 
-TEST(MakeQpSolverTest, KnowsIpoptOnly) {
-  const auto ipopt = MakeQpSolver("ipopt");
-  ASSERT_NE(ipopt, nullptr);
-  EXPECT_EQ(ipopt->name(), "ipopt");
-  EXPECT_EQ(MakeQpSolver("osqp"), nullptr);
-  EXPECT_EQ(MakeQpSolver(""), nullptr);
-}
-
 }  // namespace
 }  // namespace swarmpc

@@ -9,31 +9,11 @@
 
 #include "swarmpc/common/types.h"
 #include "swarmpc/geometry/polytope.h"
+#include "swarmpc/geometry/polytope_dual.h"
+#include "swarmpc/nlp/ipopt_nlp_solver.h"
 #include "swarmpc/qp/ocp_qp.h"
-#include "swarmpc/qp/qp_solver.h"
 
 namespace swarmpc {
-
-/// The exact dual of the point–polytope distance problem (3.3) at a point p: the λ that attains
-/// dist(p, P) = max {(G p − h)ᵀλ : λ ≥ 0, ‖Gᵀλ‖ ≤ 1} (the proof of (3.5)), and the separating
-/// half-space it defines. Outside P: `normal` = Gᵀλ = (p − c)/‖p − c‖ with c the closest point,
-/// λ supported on the faces active at c. Inside P (or on it): the most violated row k,
-/// λ = e_k, `normal` = a_k, `distance` = max_i a_i·p − b_i ≤ 0 (minus the depth).
-/// In both cases {q : normal·q ≤ offset} ⊇ P with offset = normal·c (= b_k inside), and the
-/// linearisation of dist at p is dist(p) + normal·(q − p) = normal·q − offset, a lower bound of
-/// dist(q) everywhere because dist is convex.
-struct PolytopeDual {
-  double distance = 0.0;        ///< signed distance [m]
-  Vec3 normal = Vec3::UnitX();  ///< unit outward normal of the separating plane
-  double offset = 0.0;          ///< the plane is normal·q = offset [m]
-  Vec3 closest = Vec3::Zero();  ///< closest point of P (p itself when inside)
-  Eigen::VectorXd lambda;       ///< dual multipliers, one per row of P, λ ≥ 0, ‖Gᵀλ‖ = 1
-};
-
-/// Computes `PolytopeDual` of `shape` at `p`. λ on a face is exact (1 on that row); at an edge
-/// or vertex it is the least-squares nonnegative combination of the active rows' normals that
-/// reproduces `normal` (exact up to rounding for a non-degenerate vertex). Allocates λ.
-PolytopeDual ComputePolytopeDual(const Polytope& shape, const Vec3& p);
 
 /// One keep-out constraint of one drone, imposed at every stage l = 1..N of its horizon:
 ///   dist(p_l, P_l) ≥ d_min  through (3.5):  λ_l ≥ 0,  (G (p_l − c_l) − h)ᵀ λ_l + s_l ≥ d_min,
@@ -85,12 +65,12 @@ struct ObcaNlpSolution {
 /// distance row (≥ d_min) and the norm row (≤ 1). Hard state and input bounds, λ ≥ 0 and s ≥ 0
 /// are variable bounds. Exact sparse first and second derivatives (the only nonlinear terms are
 /// the bilinear (G p − G c − h)ᵀλ and the quadratic λᵀGGᵀλ). Immutable after construction;
-/// used by `ObcaIpoptSolver` and by the derivative tests.
-class ObcaNlpEvaluator {
+/// the `SparseNlp` that `ObcaIpoptSolver` hands to IPOPT, and used by the derivative tests.
+class ObcaNlpEvaluator final : public SparseNlp {
  public:
   explicit ObcaNlpEvaluator(const ObcaNlpProblem& problem);
-  int num_variables() const { return n_; }
-  int num_constraints() const { return m_; }
+  int num_variables() const override { return n_; }
+  int num_constraints() const override { return m_; }
   int jacobian_nonzeros() const { return static_cast<int>(jac_row_.size()); }
   int hessian_nonzeros() const { return static_cast<int>(hess_row_.size()); }
 
@@ -98,12 +78,12 @@ class ObcaNlpEvaluator {
   Eigen::VectorXd Gradient(const Eigen::VectorXd& z) const;
   Eigen::VectorXd Constraints(const Eigen::VectorXd& z) const;
   /// Sparsity (row, col) of the constraint Jacobian, and its values at z in the same order.
-  const std::vector<int>& jacobian_rows() const { return jac_row_; }
-  const std::vector<int>& jacobian_cols() const { return jac_col_; }
+  const std::vector<int>& jacobian_rows() const override { return jac_row_; }
+  const std::vector<int>& jacobian_cols() const override { return jac_col_; }
   void JacobianValues(const Eigen::VectorXd& z, double* values) const;
   /// Lower triangle (row ≥ col) of ∇²(σ f + Σ y_r g_r), structure and values.
-  const std::vector<int>& hessian_rows() const { return hess_row_; }
-  const std::vector<int>& hessian_cols() const { return hess_col_; }
+  const std::vector<int>& hessian_rows() const override { return hess_row_; }
+  const std::vector<int>& hessian_cols() const override { return hess_col_; }
   void HessianValues(const Eigen::VectorXd& z, double sigma, const Eigen::VectorXd& y,
                      double* values) const;
   /// Dense versions (tests only; allocate).
@@ -113,6 +93,16 @@ class ObcaNlpEvaluator {
 
   void Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eigen::VectorXd* g_lo,
               Eigen::VectorXd* g_hi) const;
+
+  /// `SparseNlp`: the functions above on IPOPT's arrays (f must be finite).
+  void EvalBounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const override;
+  bool EvalObjective(const double* z, double* f) const override;
+  bool EvalGradient(const double* z, double* grad) const override;
+  bool EvalConstraints(const double* z, double* g) const override;
+  bool EvalJacobian(const double* z, double* values) const override;
+  bool EvalHessian(const double* z, double sigma, const double* y,
+                   double* values) const override;
+
   /// The primal point of `guess` (states, inputs; λ and s when their sizes match, else λ from
   /// `ComputePolytopeDual` at the guessed positions and the smallest feasible slack).
   Eigen::VectorXd Pack(const ObcaNlpSolution& guess) const;
@@ -166,10 +156,6 @@ struct ObcaIpoptOptions {
   int file_print_level = 5;
 };
 
-/// How an NLP solve ended: the same outcomes as a QP solve (solved, iteration limit,
-/// infeasible, time budget, numerical error), with the same `ToString`.
-using NlpStatus = QpStatus;
-
 struct ObcaNlpSummary {
   NlpStatus status = NlpStatus::kNumericalError;
   int iterations = 0;
@@ -182,8 +168,9 @@ struct ObcaNlpSummary {
   std::string BriefReport() const;
 };
 
-/// Solves an `ObcaNlpProblem` with IPOPT 3.11 (MUMPS, exact Hessian). Never throws and never
-/// prints; serialised process-wide with every other IPOPT solve (MUMPS keeps static state).
+/// Solves an `ObcaNlpProblem` with IPOPT 3.11 (MUMPS, exact Hessian) on `IpoptNlpSolver`. Never
+/// throws and never prints; serialised process-wide with every other IPOPT solve
+/// (`IpoptProcessLock`: MUMPS keeps static state).
 /// Keeps the last primal-dual solution for warm starts; `ShiftWarmStart` moves it one stage
 /// forward (Algorithm 1's shifted previous solution).
 class ObcaIpoptSolver {

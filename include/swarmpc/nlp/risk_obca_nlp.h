@@ -11,7 +11,7 @@
 
 #include "swarmpc/common/types.h"
 #include "swarmpc/geometry/polytope.h"
-#include "swarmpc/nlp/obca_nlp.h"
+#include "swarmpc/nlp/ipopt_nlp_solver.h"
 #include "swarmpc/qp/ocp_qp.h"
 #include "swarmpc/scenario/scenario.h"
 
@@ -118,35 +118,35 @@ struct RiskObcaSolution {
 /// −κ (M/r − MλλᵀM/r³), r = sqrt(λᵀMλ + ε²), is the only z-dependent one.
 ///
 /// Immutable after construction (copies the problem, precomputes the sample offsets G(c + w) + h
-/// and the fitted μ, Σ). The evaluation functions allocate nothing; used by
-/// `RiskObcaIpoptSolver` and by the derivative tests.
-class RiskObcaEvaluator {
+/// and the fitted μ, Σ). The evaluation functions allocate nothing; the `SparseNlp` that
+/// `RiskObcaIpoptSolver` hands to IPOPT, and used by the derivative tests.
+class RiskObcaEvaluator final : public SparseNlp {
  public:
   /// `problem` must be valid (`IsValid`); an invalid problem gives an evaluator with no
   /// variables.
   explicit RiskObcaEvaluator(const RiskObcaProblem& problem);
-  int num_variables() const { return n_; }
-  int num_constraints() const { return m_; }
+  int num_variables() const override { return n_; }
+  int num_constraints() const override { return m_; }
   int jacobian_nonzeros() const { return static_cast<int>(jac_row_.size()); }
   int hessian_nonzeros() const { return static_cast<int>(hess_row_.size()); }
   int horizon() const { return horizon_; }
 
   /// f(z), ∇f(z) and g(z) (`grad`, `g` must have the sizes n and m).
   double Objective(const double* z) const;
-  void EvalGradient(const double* z, double* grad) const;
-  void EvalConstraints(const double* z, double* g) const;
+  bool EvalGradient(const double* z, double* grad) const override;
+  bool EvalConstraints(const double* z, double* g) const override;
   /// Allocating conveniences of the above (tests).
   double Objective(const Eigen::VectorXd& z) const { return Objective(z.data()); }
   Eigen::VectorXd Gradient(const Eigen::VectorXd& z) const;
   Eigen::VectorXd Constraints(const Eigen::VectorXd& z) const;
 
   /// Sparsity (row, col) of the constraint Jacobian, and its values at z in the same order.
-  const std::vector<int>& jacobian_rows() const { return jac_row_; }
-  const std::vector<int>& jacobian_cols() const { return jac_col_; }
+  const std::vector<int>& jacobian_rows() const override { return jac_row_; }
+  const std::vector<int>& jacobian_cols() const override { return jac_col_; }
   void JacobianValues(const double* z, double* values) const;
   /// Lower triangle (row ≥ col, no duplicates) of ∇²(σ_f f + Σ y_r g_r), structure and values.
-  const std::vector<int>& hessian_rows() const { return hess_row_; }
-  const std::vector<int>& hessian_cols() const { return hess_col_; }
+  const std::vector<int>& hessian_rows() const override { return hess_row_; }
+  const std::vector<int>& hessian_cols() const override { return hess_col_; }
   void HessianValues(const double* z, double sigma_f, const double* y, double* values) const;
   /// Dense versions (tests only; allocate).
   Eigen::MatrixXd DenseJacobian(const Eigen::VectorXd& z) const;
@@ -156,6 +156,12 @@ class RiskObcaEvaluator {
   /// Variable and row bounds (±inf where none).
   void Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eigen::VectorXd* g_lo,
               Eigen::VectorXd* g_hi) const;
+  /// `SparseNlp`: the functions above on IPOPT's arrays (f must be finite).
+  void EvalBounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const override;
+  bool EvalObjective(const double* z, double* f) const override;
+  bool EvalJacobian(const double* z, double* values) const override;
+  bool EvalHessian(const double* z, double sigma_f, const double* y,
+                   double* values) const override;
   /// Largest bound violation of the rows and variables at z [same units as the rows].
   double ConstraintViolation(const Eigen::VectorXd& z) const;
   /// The primal point of `guess`: its states and inputs when their sizes match (else hover at
@@ -262,8 +268,8 @@ struct RiskObcaSummary {
   std::string BriefReport() const;
 };
 
-/// Solves a `RiskObcaProblem` with IPOPT 3.11 (MUMPS, exact Hessian). Never throws and never
-/// prints; serialised process-wide with every other IPOPT solve (`IpoptProcessLock`: MUMPS
+/// Solves a `RiskObcaProblem` with IPOPT 3.11 (MUMPS, exact Hessian) on `IpoptNlpSolver`. Never
+/// throws and never prints; serialised process-wide with every other IPOPT solve (`IpoptProcessLock`: MUMPS
 /// keeps static state). Keeps the last primal-dual solution for warm starts; `ShiftWarmStart`
 /// moves it one stage forward (the shifted previous solution of the next MPC step).
 class RiskObcaIpoptSolver {

@@ -1,7 +1,6 @@
 // The interface every OCP-QP backend implements (IPOPT reference, structured interior point, ...).
 #pragma once
 
-#include <memory>
 #include <string>
 
 #include "swarmpc/qp/ocp_qp.h"
@@ -59,9 +58,5 @@ class QpSolver {
   virtual QpSummary Solve(const OcpQp& qp, const QpSolverOptions& options,
                           OcpQpSolution* solution) = 0;
 };
-
-/// Backends by name: "riccati" (structured interior point, the fast default), "ipopt"
-/// (reference). Returns nullptr for an unknown name.
-std::unique_ptr<QpSolver> MakeQpSolver(const std::string& name);
 
 }  // namespace swarmpc

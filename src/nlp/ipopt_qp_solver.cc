@@ -1,33 +1,22 @@
-#include "swarmpc/qp/ipopt_qp_solver.h"
+#include "swarmpc/nlp/ipopt_qp_solver.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <coin/IpIpoptApplication.hpp>
-#include <coin/IpSolveStatistics.hpp>
-#include <coin/IpTNLP.hpp>
 #include <exception>
 #include <limits>
-#include <mutex>
-#include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include "swarmpc/common/log.h"
+#include "swarmpc/nlp/ipopt_nlp_solver.h"
 
 namespace swarmpc {
 namespace {
 
-using Ipopt::Index;
-using Ipopt::Number;
 using Clock = std::chrono::steady_clock;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-/// What IPOPT reads as "no bound" (its nlp_lower/upper_bound_inf default to ∓1e19).
-constexpr double kIpoptInf = 1e20;
-
-double ToIpopt(double bound) { return std::clamp(bound, -kIpoptInf, kIpoptInf); }
 
 /// Indices of the NLP's variables and constraints. Depends only on the problem's sizes and on
 /// which bounds are finite and which rows soft, summarised in `signature`.
@@ -44,7 +33,7 @@ struct Layout {
   // Per stage and general row i: hard row, or soft slack variable and rows (-1 when absent).
   std::vector<std::vector<int>> g_row, sg_var, sg_up, sg_lo;
   // Sparsity (C-style indices): Jacobian of the constraints, lower triangle of the Hessian.
-  std::vector<Index> jac_row, jac_col, hess_row, hess_col;
+  std::vector<int> jac_row, jac_col, hess_row, hess_col;
 };
 
 bool HasFiniteBound(double lo, double hi) { return lo > -kInf || hi < kInf; }
@@ -150,8 +139,8 @@ void BuildLayout(const OcpQp& qp, Layout* lay) {
 /// overwrites the values in the same order.
 class Emitter {
  public:
-  Emitter(bool structure, std::vector<Index>* rows, std::vector<Index>* cols,
-          std::vector<Number>* values)
+  Emitter(bool structure, std::vector<int>* rows, std::vector<int>* cols,
+          std::vector<double>* values)
       : structure_(structure), rows_(rows), cols_(cols), values_(values) {
     if (structure_) {
       rows_->clear();
@@ -173,103 +162,59 @@ class Emitter {
 
  private:
   bool structure_;
-  std::vector<Index>* rows_;
-  std::vector<Index>* cols_;
-  std::vector<Number>* values_;
+  std::vector<int>* rows_;
+  std::vector<int>* cols_;
+  std::vector<double>* values_;
   size_t pos_ = 0;
 };
 
-/// The OCP-QP as an IPOPT TNLP: f(z) = ½ zᵀHz + hᵀz, g(z) = J z + g0, all constant.
-class OcpQpTnlp final : public Ipopt::TNLP {
+/// The OCP-QP as a `SparseNlp`: f(z) = ½ zᵀHz + hᵀz, g(z) = J z + g0, all constant.
+class OcpQpNlp final : public SparseNlp {
  public:
-  // --- data of the current solve, filled by the solver ---
   Layout layout;
-  std::vector<Number> jac_val, hess_val;  // match layout.jac_* / hess_*
-  std::vector<Number> lin;                // h, size n
-  std::vector<Number> g0;                 // constant part of g, size m
-  std::vector<Number> x_l, x_u, g_l, g_u;
-  std::vector<Number> start_x, start_zl, start_zu, start_lambda;
-  bool have_start_x = false;
-  bool have_start_duals = false;
-  std::optional<Clock::time_point> deadline;
+  std::vector<double> jac_val, hess_val;  // match layout.jac_* / hess_*
+  std::vector<double> lin;                // h, size n
+  std::vector<double> g0;                 // constant part of g, size m
+  std::vector<double> x_l, x_u, g_l, g_u;
 
-  // --- results ---
-  bool have_result = false;
-  bool budget_hit = false;
-  int last_iteration = 0;
-  std::vector<Number> res_x, res_zl, res_zu, res_lambda;
+  int num_variables() const override { return layout.n; }
+  int num_constraints() const override { return layout.m; }
+  const std::vector<int>& jacobian_rows() const override { return layout.jac_row; }
+  const std::vector<int>& jacobian_cols() const override { return layout.jac_col; }
+  const std::vector<int>& hessian_rows() const override { return layout.hess_row; }
+  const std::vector<int>& hessian_cols() const override { return layout.hess_col; }
 
-  void ResetRun() {
-    have_result = false;
-    budget_hit = false;
-    last_iteration = 0;
-  }
-
-  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
-                    IndexStyleEnum& index_style) override {
-    n = layout.n;
-    m = layout.m;
-    nnz_jac_g = static_cast<Index>(layout.jac_row.size());
-    nnz_h_lag = static_cast<Index>(layout.hess_row.size());
-    index_style = C_STYLE;
-    return true;
-  }
-
-  bool get_bounds_info(Index n, Number* xl, Number* xu, Index m, Number* gl, Number* gu) override {
-    if (n != layout.n || m != layout.m) return false;
+  void EvalBounds(double* xl, double* xu, double* gl, double* gu) const override {
     std::copy(x_l.begin(), x_l.end(), xl);
     std::copy(x_u.begin(), x_u.end(), xu);
     std::copy(g_l.begin(), g_l.end(), gl);
     std::copy(g_u.begin(), g_u.end(), gu);
-    return true;
   }
 
-  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U,
-                          Index m, bool init_lambda, Number* lambda) override {
-    if (n != layout.n || m != layout.m) return false;
-    if (init_x) {
-      if (have_start_x) {
-        std::copy(start_x.begin(), start_x.end(), x);
-      } else {
-        std::fill(x, x + n, 0.0);
-      }
-    }
-    if ((init_z || init_lambda) && !have_start_duals) return false;
-    if (init_z) {
-      std::copy(start_zl.begin(), start_zl.end(), z_L);
-      std::copy(start_zu.begin(), start_zu.end(), z_U);
-    }
-    if (init_lambda) std::copy(start_lambda.begin(), start_lambda.end(), lambda);
-    return true;
-  }
-
-  bool eval_f(Index n, const Number* x, bool, Number& obj_value) override {
-    if (n != layout.n) return false;
+  bool EvalObjective(const double* x, double* obj_value) const override {
     double f = 0.0;
-    for (Index i = 0; i < n; ++i) f += lin[static_cast<size_t>(i)] * x[i];
+    for (int i = 0; i < layout.n; ++i) f += lin[static_cast<size_t>(i)] * x[i];
     for (size_t e = 0; e < hess_val.size(); ++e) {
-      const Index r = layout.hess_row[e];
-      const Index c = layout.hess_col[e];
+      const int r = layout.hess_row[e];
+      const int c = layout.hess_col[e];
       f += (r == c ? 0.5 : 1.0) * hess_val[e] * x[r] * x[c];
     }
-    obj_value = f;
+    *obj_value = f;
     return true;
   }
 
-  bool eval_grad_f(Index n, const Number* x, bool, Number* grad_f) override {
-    if (n != layout.n) return false;
+  bool EvalGradient(const double* x, double* grad_f) const override {
     std::copy(lin.begin(), lin.end(), grad_f);
     for (size_t e = 0; e < hess_val.size(); ++e) {
-      const Index r = layout.hess_row[e];
-      const Index c = layout.hess_col[e];
+      const int r = layout.hess_row[e];
+      const int c = layout.hess_col[e];
       grad_f[r] += hess_val[e] * x[c];
       if (r != c) grad_f[c] += hess_val[e] * x[r];
     }
     return true;
   }
 
-  bool eval_g(Index n, const Number* x, bool, Index m, Number* g) override {
-    if (n != layout.n || m != layout.m) return false;
+  bool EvalConstraints(const double* x, double* g) const override {
     std::copy(g0.begin(), g0.end(), g);
     for (size_t e = 0; e < jac_val.size(); ++e) {
       g[layout.jac_row[e]] += jac_val[e] * x[layout.jac_col[e]];
@@ -277,67 +222,30 @@ class OcpQpTnlp final : public Ipopt::TNLP {
     return true;
   }
 
-  bool eval_jac_g(Index n, const Number*, bool, Index m, Index nele_jac, Index* iRow, Index* jCol,
-                  Number* values) override {
-    if (n != layout.n || m != layout.m || nele_jac != static_cast<Index>(layout.jac_row.size())) {
-      return false;
-    }
-    if (values == nullptr) {
-      std::copy(layout.jac_row.begin(), layout.jac_row.end(), iRow);
-      std::copy(layout.jac_col.begin(), layout.jac_col.end(), jCol);
-    } else {
-      std::copy(jac_val.begin(), jac_val.end(), values);
-    }
+  bool EvalJacobian(const double*, double* values) const override {
+    std::copy(jac_val.begin(), jac_val.end(), values);
     return true;
   }
 
-  bool eval_h(Index n, const Number*, bool, Number obj_factor, Index, const Number*, bool,
-              Index nele_hess, Index* iRow, Index* jCol, Number* values) override {
-    if (n != layout.n || nele_hess != static_cast<Index>(layout.hess_row.size())) return false;
-    if (values == nullptr) {
-      std::copy(layout.hess_row.begin(), layout.hess_row.end(), iRow);
-      std::copy(layout.hess_col.begin(), layout.hess_col.end(), jCol);
-    } else {
-      for (size_t e = 0; e < hess_val.size(); ++e) values[e] = obj_factor * hess_val[e];
-    }
-    return true;
-  }
-
-  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_L,
-                         const Number* z_U, Index m, const Number*, const Number* lambda, Number,
-                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
-    if (n != layout.n || m != layout.m) return;
-    res_x.assign(x, x + n);
-    res_zl.assign(z_L, z_L + n);
-    res_zu.assign(z_U, z_U + n);
-    res_lambda.assign(lambda, lambda + m);
-    have_result = true;
-  }
-
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number,
-                             Number, Number, Number, Number, Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
-    last_iteration = iter;
-    if (deadline && Clock::now() > *deadline) {
-      budget_hit = true;
-      return false;
-    }
+  bool EvalHessian(const double*, double obj_factor, const double*,
+                   double* values) const override {
+    for (size_t e = 0; e < hess_val.size(); ++e) values[e] = obj_factor * hess_val[e];
     return true;
   }
 };
 
 /// Fills the values (and, when `structure`, the sparsity) of the constant QP data.
-bool Assemble(const OcpQp& qp, bool structure, OcpQpTnlp* t) {
+bool Assemble(const OcpQp& qp, bool structure, OcpQpNlp* t) {
   const Layout& lay = t->layout;
   const int n_h = qp.horizon();
   const size_t nv = static_cast<size_t>(lay.n);
   const size_t nr = static_cast<size_t>(lay.m);
   t->lin.assign(nv, 0.0);
   t->g0.assign(nr, 0.0);
-  t->x_l.assign(nv, -kIpoptInf);
-  t->x_u.assign(nv, kIpoptInf);
-  t->g_l.assign(nr, -kIpoptInf);
-  t->g_u.assign(nr, kIpoptInf);
+  t->x_l.assign(nv, -kInf);
+  t->x_u.assign(nv, kInf);
+  t->g_l.assign(nr, -kInf);
+  t->g_u.assign(nr, kInf);
   Layout& mlay = t->layout;
   Emitter jac(structure, &mlay.jac_row, &mlay.jac_col, &t->jac_val);
   Emitter hess(structure, &mlay.hess_row, &mlay.hess_col, &t->hess_val);
@@ -368,8 +276,8 @@ bool Assemble(const OcpQp& qp, bool structure, OcpQpTnlp* t) {
       if (k == 0) r += st.S * qp.x0;
       for (int i = 0; i < nu; ++i) {
         t->lin[static_cast<size_t>(uo + i)] = r[i];
-        t->x_l[static_cast<size_t>(uo + i)] = ToIpopt(st.u_lo[i]);
-        t->x_u[static_cast<size_t>(uo + i)] = ToIpopt(st.u_hi[i]);
+        t->x_l[static_cast<size_t>(uo + i)] = st.u_lo[i];
+        t->x_u[static_cast<size_t>(uo + i)] = st.u_hi[i];
       }
     }
 
@@ -399,8 +307,8 @@ bool Assemble(const OcpQp& qp, bool structure, OcpQpTnlp* t) {
         const size_t is = static_cast<size_t>(i);
         const int sv = lay.sx_var[ks][is];
         if (!st.StateBoundSoft(i)) {
-          t->x_l[static_cast<size_t>(xo + i)] = ToIpopt(st.x_lo[i]);
-          t->x_u[static_cast<size_t>(xo + i)] = ToIpopt(st.x_hi[i]);
+          t->x_l[static_cast<size_t>(xo + i)] = st.x_lo[i];
+          t->x_u[static_cast<size_t>(xo + i)] = st.x_hi[i];
           continue;
         }
         if (sv < 0) continue;
@@ -435,8 +343,8 @@ bool Assemble(const OcpQp& qp, bool structure, OcpQpTnlp* t) {
       };
       if (const int row = lay.g_row[ks][is]; row >= 0) {
         emit_row(row);
-        t->g_l[static_cast<size_t>(row)] = ToIpopt(st.d_lo[i]);
-        t->g_u[static_cast<size_t>(row)] = ToIpopt(st.d_hi[i]);
+        t->g_l[static_cast<size_t>(row)] = st.d_lo[i];
+        t->g_u[static_cast<size_t>(row)] = st.d_hi[i];
         continue;
       }
       const int sv = lay.sg_var[ks][is];
@@ -523,25 +431,25 @@ bool Compatible(const OcpQp& qp, const OcpQpSolution& sol, bool* duals) {
 }
 
 /// Fills the starting point from `sol` (compatible with `qp`).
-void SetStart(const OcpQp& qp, const OcpQpSolution& sol, bool duals, OcpQpTnlp* t) {
-  const Layout& lay = t->layout;
+void SetStart(const OcpQp& qp, const OcpQpSolution& sol, bool duals, const Layout& lay,
+              IpoptNlpStart* start) {
   const int n_h = qp.horizon();
-  t->start_x.assign(static_cast<size_t>(lay.n), 0.0);
-  t->start_zl.assign(static_cast<size_t>(lay.n), 0.0);
-  t->start_zu.assign(static_cast<size_t>(lay.n), 0.0);
-  t->start_lambda.assign(static_cast<size_t>(lay.m), 0.0);
-  auto set_bound_mult = [t](int var, double lambda) {
-    t->start_zu[static_cast<size_t>(var)] = std::max(lambda, 0.0);
-    t->start_zl[static_cast<size_t>(var)] = std::max(-lambda, 0.0);
+  start->z.setZero(lay.n);
+  start->z_lo_mult.setZero(lay.n);
+  start->z_hi_mult.setZero(lay.n);
+  start->y.setZero(lay.m);
+  auto set_bound_mult = [start](int var, double lambda) {
+    start->z_hi_mult[var] = std::max(lambda, 0.0);
+    start->z_lo_mult[var] = std::max(-lambda, 0.0);
   };
   // Soft row: slack, its bound multiplier μ = w_l2 s + w_l1 − |λ| and the two row multipliers.
   auto set_soft = [&](int sv, int up, int lo, double v, double lo_b, double hi_b, double lambda,
                       double w_l2, double w_l1) {
     const double s = std::max({0.0, lo_b - v, v - hi_b});
-    t->start_x[static_cast<size_t>(sv)] = s;
-    t->start_zl[static_cast<size_t>(sv)] = std::max(0.0, w_l2 * s + w_l1 - std::abs(lambda));
-    if (up >= 0) t->start_lambda[static_cast<size_t>(up)] = std::max(lambda, 0.0);
-    if (lo >= 0) t->start_lambda[static_cast<size_t>(lo)] = std::min(lambda, 0.0);
+    start->z[sv] = s;
+    start->z_lo_mult[sv] = std::max(0.0, w_l2 * s + w_l1 - std::abs(lambda));
+    if (up >= 0) start->y[up] = std::max(lambda, 0.0);
+    if (lo >= 0) start->y[lo] = std::min(lambda, 0.0);
   };
   for (int k = 0; k <= n_h; ++k) {
     const size_t ks = static_cast<size_t>(k);
@@ -551,7 +459,7 @@ void SetStart(const OcpQp& qp, const OcpQpSolution& sol, bool duals, OcpQpTnlp* 
     const int uo = k < n_h ? lay.u_off[ks] : -1;
     const Eigen::VectorXd& xk = sol.x[ks];
     for (int i = 0; k > 0 && i < st.nx(); ++i) {
-      t->start_x[static_cast<size_t>(xo + i)] = xk[i];
+      start->z[xo + i] = xk[i];
       const double lam = duals ? sol.lam_x[ks][i] : 0.0;
       const size_t is = static_cast<size_t>(i);
       if (const int sv = lay.sx_var[ks][is]; sv >= 0) {
@@ -562,12 +470,12 @@ void SetStart(const OcpQp& qp, const OcpQpSolution& sol, bool duals, OcpQpTnlp* 
       }
     }
     for (int i = 0; i < nu; ++i) {
-      t->start_x[static_cast<size_t>(uo + i)] = sol.u[ks][i];
+      start->z[uo + i] = sol.u[ks][i];
       set_bound_mult(uo + i, duals ? sol.lam_u[ks][i] : 0.0);
     }
     if (k < n_h && duals) {
       for (int i = 0; i < sol.pi[ks].size(); ++i) {
-        t->start_lambda[static_cast<size_t>(lay.dyn_off[ks] + i)] = sol.pi[ks][i];
+        start->y[lay.dyn_off[ks] + i] = sol.pi[ks][i];
       }
     }
     if (lay.constant_stage[ks]) continue;
@@ -577,15 +485,18 @@ void SetStart(const OcpQp& qp, const OcpQpSolution& sol, bool duals, OcpQpTnlp* 
       const size_t is = static_cast<size_t>(i);
       const double lam = duals ? sol.lam_g[ks][i] : 0.0;
       if (const int row = lay.g_row[ks][is]; row >= 0) {
-        t->start_lambda[static_cast<size_t>(row)] = lam;
+        start->y[row] = lam;
       } else if (const int sv = lay.sg_var[ks][is]; sv >= 0) {
         set_soft(sv, lay.sg_up[ks][is], lay.sg_lo[ks][is], g[i], st.d_lo[i], st.d_hi[i], lam,
                  st.d_soft_l2[i], st.d_soft_l1[i]);
       }
     }
   }
-  t->have_start_x = true;
-  t->have_start_duals = duals;
+  if (!duals) {
+    start->z_lo_mult.resize(0);
+    start->z_hi_mult.resize(0);
+    start->y.resize(0);
+  }
 }
 
 /// Evaluates the rows of stages without decision variables into `sol` (optimal slacks and
@@ -621,16 +532,15 @@ bool ConstantRows(const OcpQp& qp, double tolerance, OcpQpSolution* sol, std::st
 }
 
 /// Copies IPOPT's result (or the starting point) into `sol` in the OcpQpSolution convention.
-void ExtractSolution(const OcpQp& qp, const OcpQpTnlp& t, bool from_result, OcpQpSolution* sol) {
-  const Layout& lay = t.layout;
+void ExtractSolution(const OcpQp& qp, const Layout& lay, const IpoptNlpStart& start,
+                     const IpoptNlpResult* result, OcpQpSolution* sol) {
   const int n_h = qp.horizon();
-  const std::vector<Number>& z = from_result ? t.res_x : t.start_x;
+  const bool from_result = result != nullptr;
+  const Eigen::VectorXd& z = from_result ? result->z : start.z;
   const bool duals = from_result;
-  auto z_at = [&z](int i) { return z.empty() ? 0.0 : z[static_cast<size_t>(i)]; };
-  auto bound_mult = [&t](int var) {
-    return t.res_zu[static_cast<size_t>(var)] - t.res_zl[static_cast<size_t>(var)];
-  };
-  auto row_mult = [&t](int row) { return row < 0 ? 0.0 : t.res_lambda[static_cast<size_t>(row)]; };
+  auto z_at = [&z](int i) { return z.size() == 0 ? 0.0 : z[i]; };
+  auto bound_mult = [result](int var) { return result->z_hi_mult[var] - result->z_lo_mult[var]; };
+  auto row_mult = [result](int row) { return row < 0 ? 0.0 : result->y[row]; };
   sol->x[0] = qp.x0;
   for (int k = 1; k <= n_h; ++k) {
     const size_t ks = static_cast<size_t>(k);
@@ -686,97 +596,28 @@ void ExtractSolution(const OcpQp& qp, const OcpQpTnlp& t, bool from_result, OcpQ
   }
 }
 
-const char* IpoptStatusName(Ipopt::ApplicationReturnStatus status) {
-  switch (status) {
-    case Ipopt::Solve_Succeeded:
-      return "Solve_Succeeded";
-    case Ipopt::Solved_To_Acceptable_Level:
-      return "Solved_To_Acceptable_Level";
-    case Ipopt::Infeasible_Problem_Detected:
-      return "Infeasible_Problem_Detected";
-    case Ipopt::Search_Direction_Becomes_Too_Small:
-      return "Search_Direction_Becomes_Too_Small";
-    case Ipopt::Diverging_Iterates:
-      return "Diverging_Iterates";
-    case Ipopt::User_Requested_Stop:
-      return "User_Requested_Stop";
-    case Ipopt::Feasible_Point_Found:
-      return "Feasible_Point_Found";
-    case Ipopt::Maximum_Iterations_Exceeded:
-      return "Maximum_Iterations_Exceeded";
-    case Ipopt::Restoration_Failed:
-      return "Restoration_Failed";
-    case Ipopt::Error_In_Step_Computation:
-      return "Error_In_Step_Computation";
-    case Ipopt::Maximum_CpuTime_Exceeded:
-      return "Maximum_CpuTime_Exceeded";
-    case Ipopt::Not_Enough_Degrees_Of_Freedom:
-      return "Not_Enough_Degrees_Of_Freedom";
-    case Ipopt::Invalid_Problem_Definition:
-      return "Invalid_Problem_Definition";
-    case Ipopt::Invalid_Option:
-      return "Invalid_Option";
-    case Ipopt::Invalid_Number_Detected:
-      return "Invalid_Number_Detected";
-    case Ipopt::Unrecoverable_Exception:
-      return "Unrecoverable_Exception";
-    case Ipopt::NonIpopt_Exception_Thrown:
-      return "NonIpopt_Exception_Thrown";
-    case Ipopt::Insufficient_Memory:
-      return "Insufficient_Memory";
-    case Ipopt::Internal_Error:
-      return "Internal_Error";
-  }
-  return "unknown IPOPT status";
-}
-
 }  // namespace
 
 struct IpoptQpSolver::Impl {
+  explicit Impl(const IpoptQpSolverSettings& s)
+      : settings(s),
+        ipopt(IpoptNlpSettings{.constant_derivatives = true,
+                               .fixed_variables_as_constraints = true,
+                               .mehrotra_algorithm = s.mehrotra_algorithm}) {}
+
   IpoptQpSolverSettings settings;
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
-  OcpQpTnlp* tnlp = nullptr;  // owned by tnlp_ref
-  Ipopt::SmartPtr<Ipopt::TNLP> tnlp_ref;
-  bool initialized = false;
-  std::string init_error;
+  IpoptNlpSolver ipopt;
+  OcpQpNlp nlp;
+  IpoptNlpStart start;
   std::vector<int> signature;  // scratch
   OcpQpSolution previous;
   bool has_previous = false;
 
   QpSummary Solve(const OcpQp& qp, const QpSolverOptions& options, OcpQpSolution* solution);
-  void SetOptions(const QpSolverOptions& options, bool warm, bool warm_duals);
 };
 
 IpoptQpSolver::IpoptQpSolver(const IpoptQpSolverSettings& settings)
-    : impl_(std::make_unique<Impl>()) {
-  impl_->settings = settings;
-  try {
-    // No console journal: IPOPT has nowhere to print to.
-    impl_->app = new Ipopt::IpoptApplication(/*create_console_out=*/false);
-    impl_->tnlp = new OcpQpTnlp();
-    impl_->tnlp_ref = impl_->tnlp;
-    Ipopt::SmartPtr<Ipopt::OptionsList> o = impl_->app->Options();
-    bool ok = o->SetIntegerValue("print_level", 0) && o->SetStringValue("sb", "yes") &&
-              o->SetStringValue("print_user_options", "no") &&
-              o->SetStringValue("linear_solver", "mumps") &&
-              o->SetStringValue("hessian_constant", "yes") &&
-              o->SetStringValue("jac_c_constant", "yes") &&
-              o->SetStringValue("jac_d_constant", "yes") &&
-              o->SetNumericValue("bound_relax_factor", 0.0) &&
-              o->SetStringValue("fixed_variable_treatment", "make_constraint");
-    if (settings.mehrotra_algorithm) {
-      ok = ok && o->SetStringValue("mehrotra_algorithm", "yes");
-    }
-    // Read options from an empty stream: never from an ipopt.opt in the working directory.
-    std::istringstream no_options;
-    const Ipopt::ApplicationReturnStatus init = impl_->app->Initialize(no_options);
-    impl_->initialized = ok && init == Ipopt::Solve_Succeeded;
-    if (!impl_->initialized) impl_->init_error = "IPOPT initialisation failed";
-  } catch (...) {
-    impl_->initialized = false;
-    impl_->init_error = "IPOPT initialisation threw";
-  }
-}
+    : impl_(std::make_unique<Impl>(settings)) {}
 
 IpoptQpSolver::~IpoptQpSolver() = default;
 
@@ -790,38 +631,12 @@ QpSummary IpoptQpSolver::Solve(const OcpQp& qp, const QpSolverOptions& options,
     summary = QpSummary{};
     summary.status = QpStatus::kNumericalError;
     summary.message = std::string("exception: ") + e.what();
-  } catch (...) {
-    summary = QpSummary{};
-    summary.status = QpStatus::kNumericalError;
-    summary.message = "unknown exception";
   }
   summary.solve_time_s = std::chrono::duration<double>(Clock::now() - start).count();
   if (!summary.ok() && LogEnabled(LogLevel::kDebug)) {
     Log(LogLevel::kDebug, "IpoptQpSolver: " + summary.BriefReport());
   }
   return summary;
-}
-
-void IpoptQpSolver::Impl::SetOptions(const QpSolverOptions& options, bool warm, bool warm_duals) {
-  Ipopt::SmartPtr<Ipopt::OptionsList> o = app->Options();
-  const double tol = options.tolerance;
-  o->SetNumericValue("tol", tol);
-  o->SetNumericValue("acceptable_tol", tol);
-  o->SetNumericValue("dual_inf_tol", tol);
-  o->SetNumericValue("constr_viol_tol", tol);
-  o->SetNumericValue("compl_inf_tol", tol);
-  o->SetIntegerValue("max_iter", options.max_iterations);
-  o->SetStringValue("warm_start_init_point", warm && warm_duals ? "yes" : "no");
-  if (warm && warm_duals) {
-    o->SetNumericValue("warm_start_bound_push", 1e-6);
-    o->SetNumericValue("warm_start_bound_frac", 1e-6);
-    o->SetNumericValue("warm_start_slack_bound_push", 1e-6);
-    o->SetNumericValue("warm_start_slack_bound_frac", 1e-6);
-    o->SetNumericValue("warm_start_mult_bound_push", 1e-6);
-    o->SetNumericValue("mu_init", 1e-6);
-  } else {
-    o->SetNumericValue("mu_init", 0.1);
-  }
 }
 
 QpSummary IpoptQpSolver::Impl::Solve(const OcpQp& qp, const QpSolverOptions& options,
@@ -841,13 +656,8 @@ QpSummary IpoptQpSolver::Impl::Solve(const OcpQp& qp, const QpSolverOptions& opt
     summary.message = "invalid problem: " + error;
     return summary;
   }
-  if (!initialized) {
-    summary.message = init_error;
-    return summary;
-  }
 
   // Starting point: the passed solution, else the previous one.
-  bool warm = false;
   bool warm_duals = false;
   const OcpQpSolution* seed = nullptr;
   if (options.warm_start) {
@@ -856,55 +666,50 @@ QpSummary IpoptQpSolver::Impl::Solve(const OcpQp& qp, const QpSolverOptions& opt
     } else if (has_previous && Compatible(qp, previous, &warm_duals)) {
       seed = &previous;
     }
-    warm = seed != nullptr;
   }
   if (settings.mehrotra_algorithm) warm_duals = false;
 
   // Structure (only when the sizes or the bound pattern changed) and values.
-  OcpQpTnlp& t = *tnlp;
   ComputeSignature(qp, &signature);
-  const bool rebuild = signature != t.layout.signature;
+  const bool rebuild = signature != nlp.layout.signature;
   if (rebuild) {
-    BuildLayout(qp, &t.layout);
-    t.layout.signature = signature;
+    BuildLayout(qp, &nlp.layout);
+    nlp.layout.signature = signature;
   }
-  if (!Assemble(qp, rebuild, &t)) {
-    t.layout.signature.clear();
+  if (!Assemble(qp, rebuild, &nlp)) {
+    nlp.layout.signature.clear();
     summary.message = "internal error: inconsistent sparsity structure";
     return summary;
   }
-  if (warm) {
-    SetStart(qp, *seed, warm_duals, &t);  // reads `seed` before `solution` is overwritten
+  if (seed != nullptr) {
+    // Reads `seed` before `solution` is overwritten.
+    SetStart(qp, *seed, warm_duals, nlp.layout, &start);
   } else {
-    t.have_start_x = false;
-    t.have_start_duals = false;
-    t.start_x.clear();
+    start = IpoptNlpStart{};
   }
   ShapeSolution(qp, solution);
 
   std::string constant_violation;
   const bool constants_feasible =
       ConstantRows(qp, options.tolerance, solution, &constant_violation);
-  Ipopt::ApplicationReturnStatus status = Ipopt::Solve_Succeeded;
-  bool ran_ipopt = false;
+  IpoptNlpResult result;
+  const bool ran_ipopt = constants_feasible && nlp.layout.n > 0;
   if (!constants_feasible) {
     summary.status = QpStatus::kInfeasible;
     summary.message = constant_violation;
-  } else if (t.layout.n > 0) {
-    SetOptions(options, warm, warm_duals);
-    t.ResetRun();
-    t.deadline.reset();
-    if (options.time_budget_s > 0.0 && std::isfinite(options.time_budget_s)) {
-      t.deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                                      std::chrono::duration<double>(options.time_budget_s));
-    }
-    {
-      std::lock_guard lock(IpoptProcessLock());
-      status = app->OptimizeTNLP(tnlp_ref);
-    }
-    ran_ipopt = true;
+  } else if (ran_ipopt) {
+    IpoptNlpOptions io;
+    io.tolerance = options.tolerance;
+    io.acceptable_tolerance = options.tolerance;
+    io.unscaled_tolerances = true;
+    io.max_iterations = options.max_iterations;
+    io.time_budget_s = options.time_budget_s;
+    io.warm_mu_init = 1e-6;
+    io.bound_relax_factor = 0.0;
+    result = ipopt.Solve(nlp, start, io);
   }
-  ExtractSolution(qp, t, ran_ipopt && t.have_result, solution);
+  ExtractSolution(qp, nlp.layout, start, ran_ipopt && result.has_point ? &result : nullptr,
+                  solution);
   solution->objective = qp.Objective(solution->x, solution->u);
 
   const OcpQpKkt kkt = ComputeKktResiduals(qp, *solution);
@@ -913,36 +718,12 @@ QpSummary IpoptQpSolver::Impl::Solve(const OcpQp& qp, const QpSolverOptions& opt
   summary.duality_gap = kkt.complementarity;
   summary.objective = solution->objective;
   if (ran_ipopt) {
-    summary.iterations = t.last_iteration;
-    Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app->Statistics();
-    if (Ipopt::IsValid(stats)) summary.iterations = stats->IterationCount();
-    summary.message = std::string("IPOPT ") + IpoptStatusName(status);
-    switch (status) {
-      case Ipopt::Solve_Succeeded:
-        summary.status = QpStatus::kSolved;
-        break;
-      case Ipopt::Solved_To_Acceptable_Level:
-      case Ipopt::Search_Direction_Becomes_Too_Small:
-        // Accepted only when the referee agrees.
-        summary.status =
-            kkt.MaxRelative() <= options.tolerance ? QpStatus::kSolved : QpStatus::kNumericalError;
-        break;
-      case Ipopt::Infeasible_Problem_Detected:
-        summary.status = QpStatus::kInfeasible;
-        break;
-      case Ipopt::Maximum_Iterations_Exceeded:
-        summary.status = QpStatus::kMaxIterations;
-        break;
-      case Ipopt::Maximum_CpuTime_Exceeded:
-        summary.status = QpStatus::kTimeBudgetExceeded;
-        break;
-      case Ipopt::User_Requested_Stop:
-        summary.status = t.budget_hit ? QpStatus::kTimeBudgetExceeded : QpStatus::kNumericalError;
-        break;
-      default:
-        summary.status = QpStatus::kNumericalError;
-        break;
-    }
+    summary.iterations = result.iterations;
+    summary.message = result.message;
+    // IPOPT's acceptable stops are accepted only when the referee agrees.
+    summary.status = !result.acceptable               ? result.status
+                     : kkt.MaxRelative() <= options.tolerance ? QpStatus::kSolved
+                                                              : QpStatus::kNumericalError;
   } else if (constants_feasible) {
     summary.status = QpStatus::kSolved;
     summary.message = "no decision variables";
@@ -954,11 +735,6 @@ QpSummary IpoptQpSolver::Impl::Solve(const OcpQp& qp, const QpSolverOptions& opt
   previous = *solution;
   has_previous = true;
   return summary;
-}
-
-std::mutex& IpoptProcessLock() {
-  static std::mutex mutex;
-  return mutex;
 }
 
 }  // namespace swarmpc

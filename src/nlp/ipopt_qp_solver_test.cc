@@ -1,4 +1,4 @@
-#include "swarmpc/qp/ipopt_qp_solver.h"
+#include "swarmpc/nlp/ipopt_qp_solver.h"
 
 #include <gtest/gtest.h>
 
@@ -10,9 +10,9 @@
 #include <thread>
 #include <vector>
 
-#include "dense_reference_test_util.h"
-#include "qp_test_problems_test_util.h"
-#include "random_ocp_qp_test_util.h"
+#include "../qp/dense_reference_test_util.h"
+#include "../qp/qp_test_problems_test_util.h"
+#include "../qp/random_ocp_qp_test_util.h"
 
 namespace swarmpc {
 namespace {

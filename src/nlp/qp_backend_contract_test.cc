@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "dense_reference_test_util.h"
-#include "qp_test_problems_test_util.h"
-#include "random_ocp_qp_test_util.h"
-#include "swarmpc/qp/qp_solver.h"
+#include "../qp/dense_reference_test_util.h"
+#include "../qp/qp_test_problems_test_util.h"
+#include "../qp/random_ocp_qp_test_util.h"
+#include "swarmpc/nlp/qp_solvers.h"
 
 namespace swarmpc {
 namespace {

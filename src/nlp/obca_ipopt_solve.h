@@ -1,0 +1,116 @@
+// The solve both OBCA NLP solvers share (ObcaIpoptSolver, RiskObcaIpoptSolver): build the
+// evaluator, start from the stored primal-dual point or the packed guess, run IpoptNlpSolver,
+// unpack, and keep the point for the next (shifted) warm start.
+#pragma once
+
+#include <chrono>
+#include <exception>
+#include <memory>
+#include <string>
+
+#include "swarmpc/common/log.h"
+#include "swarmpc/nlp/ipopt_nlp_solver.h"
+
+namespace swarmpc {
+
+/// The primal-dual point of the last successful solve and the evaluator of its layout.
+template <typename Evaluator>
+struct ObcaWarmStart {
+  std::unique_ptr<Evaluator> eval;
+  IpoptNlpStart point;
+  bool valid = false;
+
+  /// Moves the point one stage forward (the shifted previous solution of the next MPC step).
+  void Shift() {
+    if (!valid || !eval) return;
+    eval->ShiftVariables(&point.z);
+    eval->ShiftVariables(&point.z_lo_mult);
+    eval->ShiftVariables(&point.z_hi_mult);
+    eval->ShiftRows(&point.y);
+  }
+  bool Finite() const { return point.z.allFinite() && point.y.allFinite(); }
+};
+
+/// IPOPT options of an OBCA solve from the solver's options (`tolerance`, `max_iterations`,
+/// `time_budget_s` from `start`, `warm_mu_init`, `derivative_test`, `output_file`,
+/// `file_print_level`, and `bound_relax_factor` when the options have one): acceptable at
+/// 100 × tolerance.
+template <typename Options>
+IpoptNlpOptions ObcaIpoptNlpOptions(const Options& options,
+                                    std::chrono::steady_clock::time_point start) {
+  IpoptNlpOptions io;
+  io.tolerance = options.tolerance;
+  io.acceptable_tolerance = 100 * options.tolerance;
+  io.max_iterations = options.max_iterations;
+  io.time_budget_s = options.time_budget_s;
+  io.budget_start = start;
+  io.warm_mu_init = options.warm_mu_init;
+  if constexpr (requires { options.bound_relax_factor; }) {
+    io.bound_relax_factor = options.bound_relax_factor;
+  }
+  io.derivative_test = options.derivative_test;
+  io.output_file = options.output_file;
+  io.file_print_level = options.file_print_level;
+  return io;
+}
+
+/// One solve of an OBCA NLP (the problem, options and solution types of `Evaluator`), after the
+/// caller validated them. `fits(eval, warm)`: whether the stored point fits the new layout;
+/// `violation(eval, z)`: the summary's constraint violation. Fills `summary` (all but the
+/// timing) and `solution` (when IPOPT returned a finite point); keeps the point in `warm` when
+/// solved, else forgets it.
+template <typename Evaluator, typename Problem, typename Options, typename Solution,
+          typename Summary, typename Fits, typename Violation>
+void SolveObcaNlp(IpoptNlpSolver* ipopt, ObcaWarmStart<Evaluator>* warm, const Problem& problem,
+                  const Options& options, std::chrono::steady_clock::time_point start,
+                  Fits&& fits, Violation&& violation, Solution* solution, Summary* summary) {
+  try {
+    auto eval = std::make_unique<Evaluator>(problem);
+    summary->num_variables = eval->num_variables();
+    summary->num_constraints = eval->num_constraints();
+    summary->jacobian_nonzeros = eval->jacobian_nonzeros();
+    summary->hessian_nonzeros = eval->hessian_nonzeros();
+    const bool use_warm = options.warm_start && warm->valid && fits(*eval, *warm) && warm->Finite();
+    if constexpr (requires { summary->warm_started; }) summary->warm_started = use_warm;
+    IpoptNlpStart cold;
+    if (!use_warm) cold.z = eval->Pack(*solution);
+    const IpoptNlpResult result =
+        ipopt->Solve(*eval, use_warm ? warm->point : cold, ObcaIpoptNlpOptions(options, start));
+    summary->iterations = result.iterations;
+    summary->status = result.status;
+    summary->message = result.message;
+    if (result.has_point && result.z.allFinite()) {
+      eval->Unpack(result.z, solution);
+      summary->objective = solution->objective;
+      summary->constraint_violation = violation(*eval, result.z);
+      warm->valid = summary->ok();
+      if (warm->valid) {
+        warm->point.z = result.z;
+        warm->point.z_lo_mult = result.z_lo_mult;
+        warm->point.z_hi_mult = result.z_hi_mult;
+        warm->point.y = result.y;
+        warm->eval = std::move(eval);
+      }
+    } else {
+      if (summary->ok()) summary->status = NlpStatus::kNumericalError;
+      warm->valid = false;
+    }
+  } catch (const std::exception& e) {
+    summary->status = NlpStatus::kNumericalError;
+    summary->message = std::string("exception: ") + e.what();
+    warm->valid = false;
+  }
+}
+
+/// Wall time since `start` into `summary`, and a debug log line when the solve failed.
+template <typename Summary>
+void FinishObcaSummary(const char* who, std::chrono::steady_clock::time_point start,
+                       Summary* summary) {
+  summary->solve_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (!summary->ok() && LogEnabled(LogLevel::kDebug)) {
+    Log(LogLevel::kDebug, std::string(who) + ": " + summary->BriefReport());
+  }
+}
+
+}  // namespace swarmpc

@@ -109,7 +109,8 @@ void RiskObcaEvaluator::PrepareGroup(int j, int l, Group* group) const {
   group->num_samples = group->type == RiskType::kDeterministic ? 0 : S;
   switch (group->type) {
     case RiskType::kDeterministic:
-      group->offsets = G * c + h;
+      group->offsets = G * c;
+      group->offsets += h;
       break;
     case RiskType::kChance: {
       Vec3 mean = Vec3::Zero();

@@ -3,7 +3,6 @@
 // benchmark iteration solves the next instance of the sequence (wrapping around).
 //   build/swarmpc_benchmarks --benchmark_filter=BM_QpSequence --benchmark_repetitions=5
 // `swarmpc bench qp` measures the same sequences (and more cases) with per-solve statistics.
-#include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/qp/qp_benchmark.h"
 
 #include <benchmark/benchmark.h>
@@ -11,6 +10,8 @@
 #include <algorithm>
 #include <memory>
 #include <string>
+
+#include "swarmpc/nlp/qp_solvers.h"
 
 namespace swarmpc {
 namespace {

@@ -160,8 +160,8 @@ class SparseNlpTnlp final : public Ipopt::TNLP {
         return CopyStructure(nlp->hessian_rows(), nlp->hessian_cols(), nele_hess, iRow, jCol);
       }
       if (x != nullptr && lambda != nullptr) return nlp->EvalHessian(x, obj_factor, lambda, values);
-      const Eigen::VectorXd z = x ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(x, n))
-                                  : Eigen::VectorXd::Zero(n);
+      const Eigen::VectorXd z =
+          x ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(x, n)) : Eigen::VectorXd::Zero(n);
       const Eigen::VectorXd y = lambda
                                     ? Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(lambda, m))
                                     : Eigen::VectorXd::Zero(m);
@@ -214,8 +214,8 @@ class SparseNlpTnlp final : public Ipopt::TNLP {
     return true;
   }
 
-  static bool CopyStructure(const std::vector<int>& rows, const std::vector<int>& cols,
-                            Index count, Index* iRow, Index* jCol) {
+  static bool CopyStructure(const std::vector<int>& rows, const std::vector<int>& cols, Index count,
+                            Index* iRow, Index* jCol) {
     if (rows.size() != static_cast<size_t>(count) || cols.size() != rows.size()) return false;
     std::copy(rows.begin(), rows.end(), iRow);
     std::copy(cols.begin(), cols.end(), jCol);
@@ -269,8 +269,7 @@ struct IpoptNlpSolver::Impl {
            Clock::time_point now, IpoptNlpResult* result);
 };
 
-IpoptNlpSolver::IpoptNlpSolver(const IpoptNlpSettings& settings)
-    : impl_(std::make_unique<Impl>()) {
+IpoptNlpSolver::IpoptNlpSolver(const IpoptNlpSettings& settings) : impl_(std::make_unique<Impl>()) {
   try {
     // No console journal: IPOPT has nowhere to print to.
     impl_->app = new Ipopt::IpoptApplication(/*create_console_out=*/false);

@@ -227,8 +227,7 @@ class OcpQpNlp final : public SparseNlp {
     return true;
   }
 
-  bool EvalHessian(const double*, double obj_factor, const double*,
-                   double* values) const override {
+  bool EvalHessian(const double*, double obj_factor, const double*, double* values) const override {
     for (size_t e = 0; e < hess_val.size(); ++e) values[e] = obj_factor * hess_val[e];
     return true;
   }
@@ -721,7 +720,7 @@ QpSummary IpoptQpSolver::Impl::Solve(const OcpQp& qp, const QpSolverOptions& opt
     summary.iterations = result.iterations;
     summary.message = result.message;
     // IPOPT's acceptable stops are accepted only when the referee agrees.
-    summary.status = !result.acceptable               ? result.status
+    summary.status = !result.acceptable                       ? result.status
                      : kkt.MaxRelative() <= options.tolerance ? QpStatus::kSolved
                                                               : QpStatus::kNumericalError;
   } else if (constants_feasible) {

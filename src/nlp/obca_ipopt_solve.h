@@ -62,8 +62,8 @@ IpoptNlpOptions ObcaIpoptNlpOptions(const Options& options,
 template <typename Evaluator, typename Problem, typename Options, typename Solution,
           typename Summary, typename Fits, typename Violation>
 void SolveObcaNlp(IpoptNlpSolver* ipopt, ObcaWarmStart<Evaluator>* warm, const Problem& problem,
-                  const Options& options, std::chrono::steady_clock::time_point start,
-                  Fits&& fits, Violation&& violation, Solution* solution, Summary* summary) {
+                  const Options& options, std::chrono::steady_clock::time_point start, Fits&& fits,
+                  Violation&& violation, Solution* solution, Summary* summary) {
   try {
     auto eval = std::make_unique<Evaluator>(problem);
     summary->num_variables = eval->num_variables();

@@ -440,8 +440,7 @@ void ObcaNlpEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eige
   }
 }
 
-void ObcaNlpEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo,
-                                  double* g_hi) const {
+void ObcaNlpEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const {
   Eigen::VectorXd zl, zu, gl, gu;
   Bounds(&zl, &zu, &gl, &gu);
   Eigen::Map<Eigen::VectorXd>(z_lo, n_) = zl;

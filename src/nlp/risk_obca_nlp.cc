@@ -593,8 +593,7 @@ void RiskObcaEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eig
   }
 }
 
-void RiskObcaEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo,
-                                   double* g_hi) const {
+void RiskObcaEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const {
   Eigen::VectorXd zl, zu, gl, gu;
   Bounds(&zl, &zu, &gl, &gu);
   Eigen::Map<Eigen::VectorXd>(z_lo, n_) = zl;

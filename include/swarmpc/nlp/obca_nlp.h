@@ -100,8 +100,7 @@ class ObcaNlpEvaluator final : public SparseNlp {
   bool EvalGradient(const double* z, double* grad) const override;
   bool EvalConstraints(const double* z, double* g) const override;
   bool EvalJacobian(const double* z, double* values) const override;
-  bool EvalHessian(const double* z, double sigma, const double* y,
-                   double* values) const override;
+  bool EvalHessian(const double* z, double sigma, const double* y, double* values) const override;
 
   /// The primal point of `guess` (states, inputs; λ and s when their sizes match, else λ from
   /// `ComputePolytopeDual` at the guessed positions and the smallest feasible slack).

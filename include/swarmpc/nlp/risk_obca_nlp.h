@@ -160,8 +160,7 @@ class RiskObcaEvaluator final : public SparseNlp {
   void EvalBounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const override;
   bool EvalObjective(const double* z, double* f) const override;
   bool EvalJacobian(const double* z, double* values) const override;
-  bool EvalHessian(const double* z, double sigma_f, const double* y,
-                   double* values) const override;
+  bool EvalHessian(const double* z, double sigma_f, const double* y, double* values) const override;
   /// Largest bound violation of the rows and variables at z [same units as the rows].
   double ConstraintViolation(const Eigen::VectorXd& z) const;
   /// The primal point of `guess`: its states and inputs when their sizes match (else hover at
@@ -269,9 +268,10 @@ struct RiskObcaSummary {
 };
 
 /// Solves a `RiskObcaProblem` with IPOPT 3.11 (MUMPS, exact Hessian) on `IpoptNlpSolver`. Never
-/// throws and never prints; serialised process-wide with every other IPOPT solve (`IpoptProcessLock`: MUMPS
-/// keeps static state). Keeps the last primal-dual solution for warm starts; `ShiftWarmStart`
-/// moves it one stage forward (the shifted previous solution of the next MPC step).
+/// throws and never prints; serialised process-wide with every other IPOPT solve
+/// (`IpoptProcessLock`: MUMPS keeps static state). Keeps the last primal-dual solution for warm
+/// starts; `ShiftWarmStart` moves it one stage forward (the shifted previous solution of the next
+/// MPC step).
 class RiskObcaIpoptSolver {
  public:
   RiskObcaIpoptSolver();

@@ -3,6 +3,7 @@
 // unpack, and keep the point for the next (shifted) warm start.
 #pragma once
 
+#include <Eigen/Core>
 #include <chrono>
 #include <exception>
 #include <memory>
@@ -30,6 +31,18 @@ struct ObcaWarmStart {
   }
   bool Finite() const { return point.z.allFinite() && point.y.allFinite(); }
 };
+
+/// `SparseNlp::EvalBounds` of an evaluator whose `Bounds` fills Eigen vectors.
+template <typename Evaluator>
+void CopyEvaluatorBounds(const Evaluator& eval, double* z_lo, double* z_hi, double* g_lo,
+                         double* g_hi) {
+  Eigen::VectorXd zl, zu, gl, gu;
+  eval.Bounds(&zl, &zu, &gl, &gu);
+  Eigen::Map<Eigen::VectorXd>(z_lo, zl.size()) = zl;
+  Eigen::Map<Eigen::VectorXd>(z_hi, zu.size()) = zu;
+  Eigen::Map<Eigen::VectorXd>(g_lo, gl.size()) = gl;
+  Eigen::Map<Eigen::VectorXd>(g_hi, gu.size()) = gu;
+}
 
 /// IPOPT options of an OBCA solve from the solver's options (`tolerance`, `max_iterations`,
 /// `time_budget_s` from `start`, `warm_mu_init`, `derivative_test`, `output_file`,

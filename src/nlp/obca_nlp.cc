@@ -441,12 +441,7 @@ void ObcaNlpEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eige
 }
 
 void ObcaNlpEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const {
-  Eigen::VectorXd zl, zu, gl, gu;
-  Bounds(&zl, &zu, &gl, &gu);
-  Eigen::Map<Eigen::VectorXd>(z_lo, n_) = zl;
-  Eigen::Map<Eigen::VectorXd>(z_hi, n_) = zu;
-  Eigen::Map<Eigen::VectorXd>(g_lo, m_) = gl;
-  Eigen::Map<Eigen::VectorXd>(g_hi, m_) = gu;
+  CopyEvaluatorBounds(*this, z_lo, z_hi, g_lo, g_hi);
 }
 
 bool ObcaNlpEvaluator::EvalObjective(const double* z, double* f) const {

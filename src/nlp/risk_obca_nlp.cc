@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "obca_ipopt_solve.h"
 #include "swarmpc/risk/risk_measures.h"
 
 namespace swarmpc {
@@ -594,12 +595,7 @@ void RiskObcaEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eig
 }
 
 void RiskObcaEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const {
-  Eigen::VectorXd zl, zu, gl, gu;
-  Bounds(&zl, &zu, &gl, &gu);
-  Eigen::Map<Eigen::VectorXd>(z_lo, n_) = zl;
-  Eigen::Map<Eigen::VectorXd>(z_hi, n_) = zu;
-  Eigen::Map<Eigen::VectorXd>(g_lo, m_) = gl;
-  Eigen::Map<Eigen::VectorXd>(g_hi, m_) = gu;
+  CopyEvaluatorBounds(*this, z_lo, z_hi, g_lo, g_hi);
 }
 
 bool RiskObcaEvaluator::EvalObjective(const double* z, double* f) const {

@@ -11,6 +11,8 @@
 #include <memory>
 #include <string>
 
+#include "swarmpc/nlp/qp_solvers.h"
+
 namespace swarmpc {
 namespace {
 

@@ -22,6 +22,7 @@
 #include "swarmpc/dynamics/multirotor_model.h"
 #include "swarmpc/dynamics/vehicle.h"
 #include "swarmpc/benchmarks/qp_benchmark.h"
+#include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/qp/riccati_qp_solver.h"
 
 namespace swarmpc {

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 #include "swarmpc/common/log.h"
+#include "swarmpc/nlp/qp_solvers.h"
 
 namespace swarmpc::internal {
 
@@ -45,8 +46,9 @@ const std::vector<ControllerKey>& ControllerKeys() {
       {"solver",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
          s->solver = ctx.Name(node, key);
-         if (s->solver != "riccati" && s->solver != "ipopt") {
-           ctx.Fail(node, key, "unknown QP solver '" + s->solver + "' (known: riccati, ipopt)");
+         const std::vector<std::string>& known = QpSolverNames();
+         if (std::find(known.begin(), known.end(), s->solver) == known.end()) {
+           ctx.Fail(node, key, "unknown QP solver '" + s->solver + "' (known: " + Join(known) + ")");
          }
        },
        {}},

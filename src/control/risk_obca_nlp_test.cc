@@ -1,3 +1,5 @@
+// The risk-aware OBCA NLP (nlp/) on the firefly tracking MPC's QP: a control-level test because
+// it builds its problems with control/TrackingMpc.
 #include "swarmpc/nlp/risk_obca_nlp.h"
 
 #include <gtest/gtest.h>
@@ -13,6 +15,7 @@
 #include "swarmpc/common/finite_difference.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/vehicle.h"
+#include "swarmpc/nlp/obca_nlp.h"
 #include "swarmpc/risk/risk_measures.h"
 
 namespace swarmpc {

@@ -1,3 +1,5 @@
+// The Riccati solver's tests. They live with the nlp/ layer because IPOPT (nlp/ipopt_qp_solver.h)
+// is their referee on random and firefly QPs; the solver itself is in qp/.
 #include "swarmpc/qp/riccati_qp_solver.h"
 
 #include <gtest/gtest.h>
@@ -10,13 +12,13 @@
 #include <thread>
 #include <vector>
 
-#include "dense_reference_test_util.h"
-#include "qp_test_problems_test_util.h"
-#include "random_ocp_qp_test_util.h"
+#include "../qp/dense_reference_test_util.h"
+#include "../qp/qp_test_problems_test_util.h"
+#include "../qp/random_ocp_qp_test_util.h"
 #include "swarmpc/common/types.h"
 #include "swarmpc/dynamics/multirotor_model.h"
 #include "swarmpc/dynamics/vehicle.h"
-#include "swarmpc/qp/ipopt_qp_solver.h"
+#include "swarmpc/nlp/ipopt_qp_solver.h"
 #include "swarmpc/qp/ocp_qp_dump.h"
 
 // Counting malloc calls (this test binary only).

@@ -2,7 +2,6 @@
 #pragma once
 
 #include <memory>
-#include <mutex>
 #include <string>
 
 #include "swarmpc/qp/qp_solver.h"
@@ -59,10 +58,10 @@ struct IpoptQpSolverSettings {
 /// Fixed variables (u_lo = u_hi) use `fixed_variable_treatment make_constraint` so that their
 /// multipliers are returned; `bound_relax_factor` is 0 so hard bounds hold exactly.
 ///
-/// Never throws and never prints (no console journal exists, `print_level 0`, `sb yes`, options
-/// are never read from an ipopt.opt file). Solves are serialised process-wide by a mutex: IPOPT
-/// 3.11's MUMPS interface keeps static state; instances are otherwise independent. Slow by
-/// nature and allocating on every solve: a reference, not the control-loop solver.
+/// Runs on `IpoptNlpSolver`: never throws and never prints, solves serialised process-wide by
+/// `IpoptProcessLock` (IPOPT 3.11's MUMPS interface keeps static state); instances are otherwise
+/// independent. Slow by nature and allocating on every solve: a reference, not the control-loop
+/// solver.
 class IpoptQpSolver final : public QpSolver {
  public:
   explicit IpoptQpSolver(const IpoptQpSolverSettings& settings = {});
@@ -78,10 +77,5 @@ class IpoptQpSolver final : public QpSolver {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
-
-/// IPOPT 3.11's MUMPS interface keeps static state (an MPI instance counter): one IPOPT solve at
-/// a time per process. Every IPOPT user in swarmpc (this backend, the OBCA NLP) holds this lock
-/// around its IpoptApplication calls.
-std::mutex& IpoptProcessLock();
 
 }  // namespace swarmpc

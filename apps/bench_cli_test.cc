@@ -116,10 +116,9 @@ TEST(BenchCliTest, OrcaWritesTheTableAndTheJson) {
                           json_path.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* text :
-       {"per drone per control step", "whole step", "QP solve", "neighbour query",
-        "target: median", "Python prototype", "same-run baseline: ipopt",
-        "wall time per control step", "growth", "speed-up",
-        "re-fly a case: swarmpc run sphere-swap-32 --set agents.0.count=16"}) {
+       {"per drone per control step", "whole step", "QP solve", "neighbour query", "target: median",
+        "Python prototype", "same-run baseline: ipopt", "wall time per control step", "growth",
+        "speed-up", "re-fly a case: swarmpc run sphere-swap-32 --set agents.0.count=16"}) {
     EXPECT_NE(r.output.find(text), std::string::npos) << text << "\n" << r.output;
   }
   std::ifstream in(json_path);

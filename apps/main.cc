@@ -20,9 +20,9 @@
 #include "swarmpc/io/run_output.h"
 #include "swarmpc/report/report.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
+#include "swarmpc/scenario/controller_factory.h"
 #include "swarmpc/scenario/scenario_parser.h"
 #include "swarmpc/sim/runner.h"
-#include "swarmpc/scenario/controller_factory.h"
 
 namespace swarmpc::cli {
 

@@ -22,8 +22,8 @@
 #include "swarmpc/control/controller.h"
 #include "swarmpc/risk/risk_measures.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
-#include "swarmpc/sim/monte_carlo.h"
 #include "swarmpc/scenario/controller_factory.h"
+#include "swarmpc/sim/monte_carlo.h"
 
 namespace swarmpc::cli {
 namespace {

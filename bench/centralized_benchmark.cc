@@ -10,8 +10,8 @@
 
 #include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
-#include "swarmpc/sim/simulator.h"
 #include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/sim/simulator.h"
 
 namespace swarmpc {
 namespace {

@@ -43,8 +43,9 @@ class Crossing {
       OcpQpStage& st = problem_.qp.stages[static_cast<size_t>(k)];
       st.q = -st.Q * x_ref;
     }
-    problem_.risk.type = type;  // α = 0.05, θ = 0.001 (the prototype's values)
-    const DownwashPrism prism;  // the default octagon, ±1 m
+    problem_.risk.type = type;   // α = 0.05, θ = 0.001 (the prototype's values)
+    const CentralizedSpec spec;  // the default margins, penalty and prism (an octagon, ±1 m)
+    const DownwashPrism& prism = spec.prism;
     auto shape = std::make_shared<const Polytope>(prism.At(Vec3::Zero()));
     for (int j = 0; j < neighbors; ++j) {
       const double angle = 2 * std::numbers::pi * (j + 0.5) / neighbors;

@@ -1,5 +1,7 @@
 // `RunOrcaBenchmark` (include/swarmpc/benchmarks/orca_benchmark.h). The file is not called
 // orca_benchmark.cc: the build takes *_benchmark.cc for Google Benchmark programs.
+#include "swarmpc/benchmarks/orca_benchmark.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -13,14 +15,13 @@
 #include <utility>
 #include <vector>
 
-#include "swarmpc/benchmarks/orca_benchmark.h"
 #include "swarmpc/dynamics/mixer.h"
 #include "swarmpc/geometry/neighbor_index.h"
 #include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/risk/risk_measures.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
-#include "swarmpc/sim/multirotor_plant.h"
 #include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/sim/multirotor_plant.h"
 
 namespace swarmpc {
 namespace {
@@ -177,8 +178,8 @@ struct OrcaBenchmarkFlight::Plants {
 
 OrcaBenchmarkFlight::OrcaBenchmarkFlight(const Scenario& scenario) : scenario_(scenario) {
   const int n = static_cast<int>(scenario.agents.size());
-  mpc_ = std::make_unique<OrcaMpc>(scenario.vehicle, scenario.world, n,
-                                   OrcaMpcOptionsFor(scenario));
+  mpc_ =
+      std::make_unique<OrcaMpc>(scenario.vehicle, scenario.world, n, OrcaMpcOptionsFor(scenario));
   plants_ = std::make_unique<Plants>(scenario);
   measured_.resize(static_cast<size_t>(n));
   goals_.resize(static_cast<size_t>(n));

@@ -1,3 +1,5 @@
+#include "swarmpc/benchmarks/qp_benchmark.h"
+
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -21,7 +23,6 @@
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/multirotor_model.h"
 #include "swarmpc/dynamics/vehicle.h"
-#include "swarmpc/benchmarks/qp_benchmark.h"
 #include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/qp/riccati_qp_solver.h"
 
@@ -115,6 +116,13 @@ void Summarise(const std::vector<OcpQp>& instances, QpBackendStats* st) {
   if (st->flops_per_iteration > 0.0 && st->mean_ms > 0.0) {
     st->gflops = st->flops_per_iteration * st->mean_iterations / (st->mean_ms * 1e-3) / 1e9;
   }
+}
+
+/// %.17g: every double round-trips (glibc spells the infinities "inf" and "-inf").
+std::string CsvNumber(double v) {
+  char buffer[32];
+  const int n = std::snprintf(buffer, sizeof buffer, "%.17g", v);
+  return std::string(buffer, static_cast<size_t>(n));
 }
 
 std::string StepFileName(int step, int steps) {
@@ -486,16 +494,13 @@ bool WriteQpBenchmarkDump(const QpBenchmarkSequence& sequence, const std::string
     const OcpQpSolution& solution = sequence.generator_solutions[s];
     std::string line = std::to_string(i) + "," + ToString(summary.status) + "," +
                        std::to_string(summary.iterations) + ",";
-    std::string numbers;
-    AppendNumber(summary.objective, &numbers);
+    line += CsvNumber(summary.objective);
     for (int j = 0; j < kNu; ++j) {
       const bool have = !solution.u.empty() && solution.u[0].size() == kNu;
-      AppendNumber(have ? solution.u[0][j] : std::numeric_limits<double>::quiet_NaN(), &numbers);
+      line += ',';  // (not "," + …: GCC 12 warns falsely with -Wrestrict)
+      line += CsvNumber(have ? solution.u[0][j] : std::numeric_limits<double>::quiet_NaN());
     }
-    // AppendNumber separates with spaces; the CSV wants commas.
-    std::replace(numbers.begin(), numbers.end(), ' ', ',');
-    line += numbers.substr(1) + "," + std::to_string(sequence.active_rows[s]) + "\n";
-    csv << line;
+    csv << line << ',' << sequence.active_rows[s] << '\n';
   }
   csv.close();
   if (!csv) return fail(csv_path.string() + ": cannot write");

@@ -10,8 +10,8 @@
 #include "orca_common.h"
 #include "plan_link.h"
 #include "swarm_commands.h"
-#include "swarmpc/common/timing.h"
 #include "swarmpc/common/thread_pool.h"
+#include "swarmpc/common/timing.h"
 #include "swarmpc/control/path_follower.h"
 #include "swarmpc/geometry/neighbor_index.h"
 #include "swarmpc/geometry/world.h"
@@ -191,8 +191,7 @@ void DecentralizedMpc::SenseObstacles(int i, const Inputs& in) {
   }
   for (int m = 0; m < static_cast<int>(sh.moving.size()); ++m) {
     const PerceivedMotion s = perception->MovingObstacle(i, m);
-    const double dist =
-        SignedDistance(sh.moving[static_cast<size_t>(m)], s.position, p0);
+    const double dist = SignedDistance(sh.moving[static_cast<size_t>(m)], s.position, p0);
     const bool sensed = dist < sn.sensing_radius || (sn.moving_by_index && !std::isfinite(dist));
     if (sensed) d.near_moving.emplace_back(dist, m);
   }

@@ -125,15 +125,15 @@ std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const ControllerSetup
       "obca-risk", MakeRiskObcaMpc(setup.vehicle, setup.world, setup.num_agents, options));
 }
 
-std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(
-    const ControllerSetup& setup, const ObcaRiskMpcOptions& options, int agent) {
+std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(const ControllerSetup& setup,
+                                                                const ObcaRiskMpcOptions& options,
+                                                                int agent) {
   std::string error;
   if (!options.IsValid(&error)) {
     throw std::invalid_argument("controller 'obca-risk': " + error);
   }
   return MakeDecentralizedDroneController(
-      "obca-risk",
-      MakeRiskObcaMpc(setup.vehicle, setup.world, setup.num_agents, options), agent);
+      "obca-risk", MakeRiskObcaMpc(setup.vehicle, setup.world, setup.num_agents, options), agent);
 }
 
 }  // namespace swarmpc

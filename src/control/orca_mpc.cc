@@ -103,8 +103,8 @@ std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const ControllerSetu
     throw std::invalid_argument("controller 'orca-mpc': " + error);
   }
   return MakeDecentralizedDroneController(
-      "orca-mpc",
-      std::make_unique<OrcaMpc>(setup.vehicle, setup.world, setup.num_agents, options), agent);
+      "orca-mpc", std::make_unique<OrcaMpc>(setup.vehicle, setup.world, setup.num_agents, options),
+      agent);
 }
 
 std::unique_ptr<SwarmController> MakeOrcaMpcController(const ControllerSetup& setup,

@@ -7,6 +7,7 @@
 
 #include "drone_problem_util.h"
 #include "orca_common.h"
+#include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/orca/orca.h"
 #include "swarmpc/qp/qp_solver.h"
 #include "swarmpc/risk/risk_measures.h"

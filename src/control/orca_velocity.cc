@@ -8,8 +8,8 @@
 
 #include "orca_common.h"
 #include "swarmpc/common/log.h"
-#include "swarmpc/common/timing.h"
 #include "swarmpc/common/thread_pool.h"
+#include "swarmpc/common/timing.h"
 #include "swarmpc/control/path_follower.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/geometry/neighbor_index.h"
@@ -225,9 +225,8 @@ std::unique_ptr<SwarmController> MakeOrcaVelocityController(const ControllerSetu
   return std::make_unique<OrcaVelocityController>(setup, options);
 }
 
-std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(const ControllerSetup& setup,
-                                                                 const OrcaMpcOptions& drone_options,
-                                                                 int agent) {
+std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(
+    const ControllerSetup& setup, const OrcaMpcOptions& drone_options, int agent) {
   OrcaMpcOptions options = drone_options;
   options.threads = 1;  // one drone per process
   std::string error;

@@ -47,9 +47,9 @@ PerceivedMotion Perception::Noisy(const PerceivedMotion& truth, int observer,
   PerceivedMotion seen = truth;
   seen.position += noise_.bias;
   // Six normals from three Box–Muller pairs, keyed by (seed, tick, observer, thing, pair).
-  const std::uint64_t key =
-      SplitMix64(seed_ ^ SplitMix64(static_cast<std::uint64_t>(tick_) ^
-                      SplitMix64(static_cast<std::uint64_t>(observer) ^ SplitMix64(thing))));
+  const std::uint64_t key = SplitMix64(
+      seed_ ^ SplitMix64(static_cast<std::uint64_t>(tick_) ^
+                         SplitMix64(static_cast<std::uint64_t>(observer) ^ SplitMix64(thing))));
   double z[6];
   for (int pair = 0; pair < 3; ++pair) {
     const std::uint64_t a = SplitMix64(key + 2 * static_cast<std::uint64_t>(pair));
@@ -78,10 +78,11 @@ PerceivedMotion Perception::MovingObstacle(int observer, int m) const {
 
 bool Perception::Delivered(int sender, int receiver, long sent_tick) const {
   if (link_.loss <= 0.0) return true;
-  const std::uint64_t key =
-      SplitMix64(seed_ ^ SplitMix64((kLinkStream << 60) ^ SplitMix64(static_cast<std::uint64_t>(sent_tick) ^
-                                                SplitMix64(static_cast<std::uint64_t>(sender) ^
-                                                    SplitMix64(static_cast<std::uint64_t>(receiver))))));
+  const std::uint64_t key = SplitMix64(
+      seed_ ^ SplitMix64((kLinkStream << 60) ^
+                         SplitMix64(static_cast<std::uint64_t>(sent_tick) ^
+                                    SplitMix64(static_cast<std::uint64_t>(sender) ^
+                                               SplitMix64(static_cast<std::uint64_t>(receiver))))));
   return OpenUnitInterval(key) >= link_.loss;
 }
 

@@ -17,8 +17,8 @@
 #include "swarmpc/common/log.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/distributed/node.h"
-#include "swarmpc/scenario/controller_options.h"
 #include "swarmpc/scenario/controller_factory.h"
+#include "swarmpc/scenario/controller_options.h"
 
 namespace swarmpc::distributed {
 namespace {

@@ -2,11 +2,12 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
-#include "swarmpc/common/check.h"
 #include <cmath>
 #include <cstddef>
 #include <limits>
 #include <span>
+
+#include "swarmpc/common/check.h"
 
 namespace swarmpc {
 namespace {

@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/risk/risk_measures.h"
 
 namespace swarmpc {
@@ -173,7 +174,7 @@ TEST(PredictionErrorTrackerTest, ValidatesSizes) {
   EXPECT_TRUE(tracker.Samples(4).empty());
   EXPECT_TRUE(tracker.Samples(-1).empty());
   const std::vector<Vec3> short_prediction(2, Vec3::Zero());
-  EXPECT_DEATH(tracker.Update(0, Vec3::Zero(), short_prediction), "");
+  EXPECT_THROW(tracker.Update(0, Vec3::Zero(), short_prediction), InternalError);
 }
 
 }  // namespace

@@ -47,7 +47,8 @@ std::unique_ptr<SwarmController> MakeController(const Scenario& scenario) {
   if (type == "centralized" || type == "centralized-joint") {
     return MakeCentralizedController(setup, CentralizedMpcOptionsFor(scenario));
   }
-  throw std::invalid_argument("controller '" + type + "' is not available in this build (available: " +
+  throw std::invalid_argument("controller '" + type +
+                              "' is not available in this build (available: " +
                               JoinTypes(AvailableControllerTypes()) + ")");
 }
 

@@ -1,10 +1,10 @@
 // The `simulation:` and `agents:` sections of a scenario file (docs/scenario-format.md).
-#include "scenario_sections.h"
-
 #include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
+
+#include "scenario_sections.h"
 
 namespace swarmpc::internal {
 namespace {
@@ -86,9 +86,7 @@ SimulationSpec ParseSimulation(const Context& ctx, const MapReader& m) {
   return sim;
 }
 
-
 // --- agents --------------------------------------------------------------------------------------
-
 
 /// Throws about `field` ("name", "start", "goal") of `agent`: at that key for an explicit
 /// agent, at the generator entry (naming the generated agent) otherwise.

@@ -1,10 +1,10 @@
 // The `controller:` section of a scenario file: one table of keys, each with its parser and the
 // controller types that accept it (docs/scenario-format.md).
-#include "scenario_sections.h"
-
 #include <algorithm>
 #include <string>
 #include <vector>
+
+#include "scenario_sections.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/nlp/qp_solvers.h"
 
@@ -48,7 +48,8 @@ const std::vector<ControllerKey>& ControllerKeys() {
          s->solver = ctx.Name(node, key);
          const std::vector<std::string>& known = QpSolverNames();
          if (std::find(known.begin(), known.end(), s->solver) == known.end()) {
-           ctx.Fail(node, key, "unknown QP solver '" + s->solver + "' (known: " + Join(known) + ")");
+           ctx.Fail(node, key,
+                    "unknown QP solver '" + s->solver + "' (known: " + Join(known) + ")");
          }
        },
        {}},

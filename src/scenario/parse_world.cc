@@ -1,9 +1,9 @@
 // The `vehicle:` and `world:` sections of a scenario file (docs/scenario-format.md).
-#include "scenario_sections.h"
-
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "scenario_sections.h"
 
 namespace swarmpc::internal {
 
@@ -75,7 +75,6 @@ VehicleParams ParseVehicle(const Context& ctx, const YAML::Node& node, const std
 // --- world ---------------------------------------------------------------------------------------
 
 namespace {
-
 
 ObstacleSpec ParseObstacle(const Context& ctx, const YAML::Node& node, const std::string& key) {
   MapReader entry(ctx, node, key, "a mapping with one of box, polytope, hull");

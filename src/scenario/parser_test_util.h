@@ -16,7 +16,8 @@ struct ErrorInfo {
   int line = -1;
 };
 
-inline ErrorInfo ParseError(const std::string& yaml, const std::vector<ScenarioOverride>& overrides = {}) {
+inline ErrorInfo ParseError(const std::string& yaml,
+                            const std::vector<ScenarioOverride>& overrides = {}) {
   ErrorInfo info;
   try {
     ParseScenario(yaml, "t.yaml", overrides);
@@ -28,8 +29,9 @@ inline ErrorInfo ParseError(const std::string& yaml, const std::vector<ScenarioO
 
 /// Asserts that `yaml` fails at `line` / `key` with `message` in what().
 inline void ExpectError(const std::string& yaml, int line, const std::string& key,
-                 const std::string& message, const std::vector<ScenarioOverride>& overrides = {},
-                 const std::string& file = "t.yaml") {
+                        const std::string& message,
+                        const std::vector<ScenarioOverride>& overrides = {},
+                        const std::string& file = "t.yaml") {
   const ErrorInfo e = ParseError(yaml, overrides);
   ASSERT_TRUE(e.thrown) << "no ScenarioError for:\n" << yaml;
   EXPECT_EQ(e.file, file) << e.what;

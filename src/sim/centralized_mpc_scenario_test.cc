@@ -1,14 +1,13 @@
-#include "swarmpc/control/centralized_mpc.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
 
+#include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/dynamics/vehicle.h"
-#include "swarmpc/scenario/scenario_parser.h"
-#include "swarmpc/scenario/controller_options.h"
 #include "swarmpc/scenario/controller_factory.h"
+#include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/scenario/scenario_parser.h"
 
 namespace swarmpc {
 namespace {
@@ -231,7 +230,7 @@ TEST(CentralizedScenarioKeysTest, ParsesTheCentralizedKeysAndRejectsBadOnes) {
           "  collision_penalty: {l2: 100, l1: 10}}\n",
       "t.yaml");
   const CentralizedSpec& c = s.controller.centralized;
-  EXPECT_EQ(c.method, "ipopt");
+  EXPECT_EQ(c.method, CentralizedMethod::kIpopt);
   EXPECT_EQ(c.sqp_iterations, 5);
   EXPECT_DOUBLE_EQ(c.sqp_tolerance, 0.01);
   EXPECT_DOUBLE_EQ(c.obstacle_margin, 0.1);

@@ -9,8 +9,8 @@
 #include <stdexcept>
 #include <tuple>
 
-#include "swarmpc/common/timing.h"
 #include "swarmpc/common/thread_pool.h"
+#include "swarmpc/common/timing.h"
 #include "swarmpc/sim/disturbances.h"
 
 namespace swarmpc {

@@ -1,7 +1,5 @@
 // The decentralised polyhedral risk-aware MPC `obca-risk` (docs/risk.md): the four risk types
 // on exact predictions, a noisy closed-loop swap, the fallback, and its scenario keys.
-#include "swarmpc/control/obca_risk_mpc.h"
-
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -12,14 +10,15 @@
 #include <string>
 #include <vector>
 
+#include "swarmpc/control/obca_risk_mpc.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/dynamics/multirotor_model.h"
 #include "swarmpc/risk/risk_measures.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
+#include "swarmpc/scenario/controller_factory.h"
+#include "swarmpc/scenario/controller_options.h"
 #include "swarmpc/scenario/scenario_parser.h"
 #include "swarmpc/sim/runner.h"
-#include "swarmpc/scenario/controller_options.h"
-#include "swarmpc/scenario/controller_factory.h"
 
 namespace swarmpc {
 namespace {

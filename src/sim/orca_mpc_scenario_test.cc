@@ -1,7 +1,5 @@
 // The decentralised ORCA controllers: the per-drone QP's rows, determinism across thread counts,
 // the fallback, and closed loops on the nonlinear plant (sim/RunScenario) against safety metrics.
-#include "swarmpc/control/orca_mpc.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -9,9 +7,10 @@
 #include <string>
 #include <vector>
 
+#include "swarmpc/control/orca_mpc.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
-#include "swarmpc/sim/runner.h"
 #include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/sim/runner.h"
 
 namespace swarmpc {
 namespace {

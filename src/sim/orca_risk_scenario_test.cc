@@ -15,8 +15,8 @@
 #include "swarmpc/nlp/qp_solvers.h"
 #include "swarmpc/risk/risk_measures.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
-#include "swarmpc/sim/runner.h"
 #include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/sim/runner.h"
 
 namespace swarmpc {
 namespace {

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "swarmpc/sim/simulator.h"
-#include "swarmpc/scenario/controller_options.h"
 #include "swarmpc/scenario/controller_factory.h"
+#include "swarmpc/scenario/controller_options.h"
+#include "swarmpc/sim/simulator.h"
 
 namespace swarmpc {
 

@@ -26,9 +26,9 @@ namespace internal {
 
 /// Checks `condition` in every build type; on failure throws `swarmpc::InternalError` naming the
 /// condition, the file, the line and `message` (a string). Costs one predictable branch.
-#define SWARMPC_CHECK(condition, message)                                           \
-  do {                                                                              \
-    if (!(condition)) {                                                             \
-      ::swarmpc::internal::FailCheck(#condition, __FILE__, __LINE__, (message));    \
-    }                                                                               \
+#define SWARMPC_CHECK(condition, message)                                        \
+  do {                                                                           \
+    if (!(condition)) {                                                          \
+      ::swarmpc::internal::FailCheck(#condition, __FILE__, __LINE__, (message)); \
+    }                                                                            \
   } while (false)

@@ -7,13 +7,13 @@
 #include <vector>
 
 #include "swarmpc/common/types.h"
+#include "swarmpc/control/centralized_settings.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/tracking_mpc.h"
+#include "swarmpc/geometry/downwash_prism.h"
 #include "swarmpc/geometry/polytope.h"
 #include "swarmpc/nlp/obca_nlp.h"
 #include "swarmpc/qp/qp_solver.h"
-#include "swarmpc/control/centralized_settings.h"
-#include "swarmpc/geometry/downwash_prism.h"
 
 namespace swarmpc {
 

@@ -33,13 +33,13 @@ struct CentralizedSpec {
   /// `sqp`: per-drone sequential convex QPs on the QP backend `ControllerSpec::solver` (fast
   /// path); `ipopt`: problem (3.6) as one IPOPT NLP. `centralized-joint` always uses IPOPT.
   CentralizedMethod method = CentralizedMethod::kSqp;
-  int sqp_iterations = 3;          ///< SQP iterations per control step, ≥ 1
-  double sqp_tolerance = 1e-3;     ///< [m] stop when no predicted position moves more, > 0
-  double obstacle_margin = 0.2;    ///< [m] ≥ 0, added to the body radius
-  double agent_margin = 0.25;      ///< [m] ≥ 0, distance kept from neighbours' prisms
-  DownwashPrism prism;             ///< neighbours' keep-out prism
-  double collision_l2 = 1e4;       ///< penalty ½ w s² on a keep-out violation s [m], ≥ 0
-  double collision_l1 = 1e3;       ///< penalty w s, ≥ 0 (exact once larger than the multiplier)
+  int sqp_iterations = 3;        ///< SQP iterations per control step, ≥ 1
+  double sqp_tolerance = 1e-3;   ///< [m] stop when no predicted position moves more, > 0
+  double obstacle_margin = 0.2;  ///< [m] ≥ 0, added to the body radius
+  double agent_margin = 0.25;    ///< [m] ≥ 0, distance kept from neighbours' prisms
+  DownwashPrism prism;           ///< neighbours' keep-out prism
+  double collision_l2 = 1e4;     ///< penalty ½ w s² on a keep-out violation s [m], ≥ 0
+  double collision_l1 = 1e3;     ///< penalty w s, ≥ 0 (exact once larger than the multiplier)
 };
 
 }  // namespace swarmpc

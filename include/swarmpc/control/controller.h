@@ -86,5 +86,4 @@ class DroneController {
                        std::vector<Vec3>* plan_vel) = 0;
 };
 
-
 }  // namespace swarmpc

@@ -14,9 +14,9 @@
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/plans.h"
 #include "swarmpc/control/tracking_mpc.h"
+#include "swarmpc/geometry/world.h"
 #include "swarmpc/planning/path_planner.h"
 #include "swarmpc/risk/prediction_errors.h"
-#include "swarmpc/geometry/world.h"
 
 namespace swarmpc {
 

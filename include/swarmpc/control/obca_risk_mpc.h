@@ -14,9 +14,9 @@
 #include "swarmpc/control/decentralized_mpc.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/tracking_mpc.h"
+#include "swarmpc/geometry/world.h"
 #include "swarmpc/nlp/risk_obca_nlp.h"
 #include "swarmpc/planning/path_planner.h"
-#include "swarmpc/geometry/world.h"
 #include "swarmpc/risk/risk_spec.h"
 
 namespace swarmpc {
@@ -130,7 +130,8 @@ class ObcaRiskMpc {
 std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const ControllerSetup& setup,
                                                            const ObcaRiskMpcOptions& options);
 /// Drone `agent`'s `obca-risk` controller for the distributed mode (`DecentralizedMpc::StepDrone`).
-std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(
-    const ControllerSetup& setup, const ObcaRiskMpcOptions& options, int agent);
+std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(const ControllerSetup& setup,
+                                                                const ObcaRiskMpcOptions& options,
+                                                                int agent);
 
 }  // namespace swarmpc

@@ -9,14 +9,14 @@
 #include "swarmpc/common/types.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/decentralized_mpc.h"
+#include "swarmpc/control/orca_settings.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/plans.h"
 #include "swarmpc/control/tracking_mpc.h"
+#include "swarmpc/geometry/world.h"
 #include "swarmpc/orca/orca.h"
 #include "swarmpc/planning/path_planner.h"
 #include "swarmpc/qp/qp_solver.h"
-#include "swarmpc/control/orca_settings.h"
-#include "swarmpc/geometry/world.h"
 #include "swarmpc/risk/risk_spec.h"
 
 namespace swarmpc {
@@ -86,8 +86,8 @@ class OrcaMpc : public DecentralizedMpc {
 /// The `orca-mpc` swarm controller. Throws std::invalid_argument for invalid options.
 std::unique_ptr<SwarmController> MakeOrcaMpcController(const ControllerSetup& setup,
                                                        const OrcaMpcOptions& options);
-/// Drone `agent`'s `orca-mpc` controller for the distributed mode (`DecentralizedMpc::StepDrone` on one
-/// thread, whatever `options.threads` says).
+/// Drone `agent`'s `orca-mpc` controller for the distributed mode (`DecentralizedMpc::StepDrone` on
+/// one thread, whatever `options.threads` says).
 std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const ControllerSetup& setup,
                                                             const OrcaMpcOptions& options,
                                                             int agent);

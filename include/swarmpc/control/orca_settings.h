@@ -1,7 +1,6 @@
 // Settings of the decentralised ORCA controllers as a scenario gives them (docs/orca.md).
 #pragma once
 
-
 namespace swarmpc {
 
 /// Settings of the decentralised ORCA controllers (types `orca-mpc`, `orca`; thesis ch. 4,

@@ -6,10 +6,10 @@
 #include <vector>
 
 #include "swarmpc/common/types.h"
-#include "swarmpc/dynamics/multirotor_model.h"
-#include "swarmpc/qp/qp_solver.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/tracking_settings.h"
+#include "swarmpc/dynamics/multirotor_model.h"
+#include "swarmpc/qp/qp_solver.h"
 
 namespace swarmpc {
 

@@ -4,6 +4,7 @@
 
 #include <string>
 #include <vector>
+
 #include "swarmpc/common/types.h"
 #include "swarmpc/geometry/polytope.h"
 

@@ -33,7 +33,7 @@ class PredictionErrorTracker {
   /// tick; then stores `predicted` (positions [m] for ticks tick + 1 … tick + H, so
   /// `predicted[l − 1]` is the step-l prediction) as this tick's prediction. Errors with a
   /// non-finite component are not recorded (a non-finite `observed` records nothing).
-  /// `predicted.size()` must be H (always-on check: logs an error and aborts). A tick ≤
+  /// `predicted.size()` must be H (always-on check: throws `InternalError`). A tick ≤
   /// `last_tick()` (time went back: a restarted run) first calls `Reset()`. O(H), no allocation.
   void Update(long tick, const Vec3& observed, std::span<const Vec3> predicted);
 

@@ -2,7 +2,6 @@
 // (docs/risk.md).
 #pragma once
 
-
 namespace swarmpc {
 
 /// How collision constraints treat the uncertainty of the others' motion (docs/risk.md).

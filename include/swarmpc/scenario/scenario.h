@@ -6,12 +6,12 @@
 #include <vector>
 
 #include "swarmpc/common/types.h"
-#include "swarmpc/dynamics/multirotor_model.h"
-#include "swarmpc/dynamics/vehicle.h"
 #include "swarmpc/control/centralized_settings.h"
 #include "swarmpc/control/orca_settings.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/tracking_settings.h"
+#include "swarmpc/dynamics/multirotor_model.h"
+#include "swarmpc/dynamics/vehicle.h"
 #include "swarmpc/geometry/world.h"
 #include "swarmpc/risk/risk_spec.h"
 
@@ -24,7 +24,6 @@ struct AgentSpec {
   Vec3 goal = Vec3::Zero();   ///< goal position [m]
   double start_yaw = 0.0;     ///< initial yaw [rad]
 };
-
 
 /// Gaussian noise on the measured state (σ per component group). Zero = perfect sensing.
 struct SensorNoiseSpec {

@@ -10,7 +10,6 @@
 
 namespace swarmpc {
 
-
 /// Wind = mean + gust, each gust axis a first-order Gauss–Markov process
 /// ġ = −g/T_c + σ √(2/T_c) ξ (stationary standard deviation σ), discretised exactly.
 class WindField {

@@ -33,7 +33,6 @@ class MovingObstacleField {
   const std::vector<Vec3>& positions() const { return positions_; }
   const MovingObstacleSpec& spec(int m) const { return specs_[static_cast<size_t>(m)]; }
 
-
  private:
   struct ObstacleState {
     Vec3 position = Vec3::Zero(), velocity = Vec3::Zero(), deviation = Vec3::Zero();

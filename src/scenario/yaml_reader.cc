@@ -7,7 +7,10 @@ namespace swarmpc::internal {
 std::string FormatWhat(const std::string& file, int line, const std::string& key,
                        const std::string& message) {
   std::string out = file;
-  if (line > 0) out += ":" + std::to_string(line);
+  if (line > 0) {
+    out += ':';  // (not ":" + …: GCC 12 warns falsely with -Wrestrict once this is inlined)
+    out += std::to_string(line);
+  }
   out += ": ";
   if (!key.empty()) out += key + ": ";
   return out + message;
@@ -28,7 +31,9 @@ std::string Num(double value) {
 }
 
 std::string VecStr(const Vec3& v) {
-  return "[" + Num(v.x()) + ", " + Num(v.y()) + ", " + Num(v.z()) + "]";
+  std::ostringstream out;  // (not "[" + …: GCC 12 warns falsely with -Wrestrict)
+  out << '[' << Num(v.x()) << ", " << Num(v.y()) << ", " << Num(v.z()) << ']';
+  return out.str();
 }
 
 std::string Join(const std::vector<std::string>& items) {

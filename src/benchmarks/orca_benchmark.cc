@@ -43,7 +43,7 @@ std::string Num(double v) {
 bool QpBackendAvailable(const std::string& name) { return MakeQpSolver(name) != nullptr; }
 
 /// A solver beside the controller that solves a drone's QP again, warm-started exactly as
-/// `OrcaMpc::StepAgent` does: its own previous solution shifted by one stage, a cold retry
+/// `OrcaQpProblem::Solve` does: its own previous solution shifted by one stage, a cold retry
 /// after a failed warm solve.
 struct ShadowSolver {
   std::unique_ptr<QpSolver> solver;

@@ -3,6 +3,7 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "swarmpc/common/timing.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/tracking_mpc.h"
 
@@ -33,8 +34,7 @@ class TrackingSwarmController final : public SwarmController {
       stats->solve_times_s.push_back(r.summary.solve_time_s);
       if (r.fallback) ++stats->solver_failures;
     }
-    stats->wall_time_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    stats->wall_time_s = SecondsSince(start);
   }
 
  private:
@@ -61,8 +61,7 @@ class TrackingDroneController final : public DroneController {
     stats->solver_failures = r.fallback ? 1 : 0;
     plan_pos->clear();
     plan_vel->clear();
-    stats->wall_time_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    stats->wall_time_s = SecondsSince(start);
   }
 
  private:

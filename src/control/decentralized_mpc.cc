@@ -157,7 +157,9 @@ void DecentralizedMpc::SenseNeighbors(int i, const Inputs& in) {
       errors->Update(tick, s.position, std::span<const Vec3>(d.nb_pos[r]).subspan(1));
     }
     const double silent = perception != nullptr ? perception->silent_margin(j) : 0.0;
-    d.neighbors.push_back({j, d.nb_pos[r], d.nb_vel[r], errors, silent});
+    const long age = plan != nullptr ? tick - plan->sent : -1;
+    const bool late = plan != nullptr && plan->sent < newest_sent;
+    d.neighbors.push_back({j, d.nb_pos[r], d.nb_vel[r], errors, silent, age, late});
   }
 }
 

@@ -4,6 +4,7 @@
 
 #include "swarmpc/common/log.h"
 #include "swarmpc/control/centralized_mpc.h"
+#include "swarmpc/control/corridor_mpc.h"
 #include "swarmpc/control/obca_risk_mpc.h"
 #include "swarmpc/control/orca_mpc.h"
 #include "swarmpc/control/orca_velocity.h"
@@ -22,26 +23,33 @@ std::string JoinTypes(const std::vector<std::string>& types) {
 }  // namespace
 
 std::vector<std::string> AvailableControllerTypes() {
-  return {"orca-mpc", "orca", "tracking", "centralized", "centralized-joint", "obca-risk"};
+  return {"orca-mpc",    "corridor-mpc",      "orca",     "tracking",
+          "centralized", "centralized-joint", "obca-risk"};
 }
 
 std::unique_ptr<SwarmController> MakeController(const Scenario& scenario) {
   const std::string& type = scenario.controller.type;
-  if (scenario.controller.threads != 1 && type != "orca-mpc" && type != "orca") {
+  const bool per_drone = type == "orca-mpc" || type == "corridor-mpc" || type == "orca";
+  if (scenario.controller.threads != 1 && !per_drone) {
     Log(LogLevel::kWarning,
         "controller.threads = " + std::to_string(scenario.controller.threads) +
-            " is used only by the per-drone controllers orca-mpc and orca; '" + type +
+            " is used only by the per-drone controllers orca-mpc, corridor-mpc and orca; '" + type +
             "' runs on one thread" +
             (type == "obca-risk" ? " (its drones' IPOPT solves are serialised process-wide)" : ""));
   }
-  if (!scenario.world.moving_obstacles.empty() && type != "orca-mpc" && type != "obca-risk") {
+  if (!scenario.world.moving_obstacles.empty() && type != "orca-mpc" && type != "corridor-mpc" &&
+      type != "obca-risk") {
     Log(LogLevel::kWarning, "world.moving_obstacles: controller type '" + type +
-                                "' does not see them (only orca-mpc and obca-risk avoid moving "
-                                "obstacles); the safety monitor still counts contacts with them");
+                                "' does not see them (only orca-mpc, corridor-mpc and obca-risk "
+                                "avoid moving obstacles); the safety monitor still counts "
+                                "contacts with them");
   }
   const ControllerSetup setup = ControllerSetupFor(scenario);
   if (type == "tracking") return MakeTrackingController(setup, TrackingMpcOptionsFor(scenario));
   if (type == "orca-mpc") return MakeOrcaMpcController(setup, OrcaMpcOptionsFor(scenario));
+  if (type == "corridor-mpc") {
+    return MakeCorridorMpcController(setup, CorridorMpcOptionsFor(scenario));
+  }
   if (type == "orca") return MakeOrcaVelocityController(setup, OrcaMpcOptionsFor(scenario));
   if (type == "obca-risk") return MakeObcaRiskMpcController(setup, ObcaRiskMpcOptionsFor(scenario));
   if (type == "centralized" || type == "centralized-joint") {
@@ -53,7 +61,7 @@ std::unique_ptr<SwarmController> MakeController(const Scenario& scenario) {
 }
 
 std::vector<std::string> DroneControllerTypes() {
-  return {"orca-mpc", "orca", "obca-risk", "tracking"};
+  return {"orca-mpc", "corridor-mpc", "orca", "obca-risk", "tracking"};
 }
 
 std::unique_ptr<DroneController> MakeDroneController(const Scenario& scenario, int agent) {
@@ -65,6 +73,9 @@ std::unique_ptr<DroneController> MakeDroneController(const Scenario& scenario, i
   const ControllerSetup setup = ControllerSetupFor(scenario);
   if (type == "orca-mpc") {
     return MakeOrcaMpcDroneController(setup, OrcaMpcOptionsFor(scenario), agent);
+  }
+  if (type == "corridor-mpc") {
+    return MakeCorridorMpcDroneController(setup, CorridorMpcOptionsFor(scenario), agent);
   }
   if (type == "orca") {
     return MakeOrcaVelocityDroneController(setup, OrcaMpcOptionsFor(scenario), agent);

@@ -73,6 +73,15 @@ OrcaMpcOptions OrcaMpcOptionsFor(const Scenario& scenario) {
   return o;
 }
 
+CorridorMpcOptions CorridorMpcOptionsFor(const Scenario& scenario) {
+  CorridorMpcOptions o;
+  o.tracking = TrackingMpcOptionsFor(scenario);
+  o.corridor = CorridorSpecForVehicle(scenario.controller.corridor, scenario.vehicle);
+  o.risk = scenario.controller.risk;
+  o.threads = scenario.controller.threads;
+  return o;
+}
+
 ObcaRiskMpcOptions ObcaRiskMpcOptionsFor(const Scenario& scenario) {
   const ControllerSpec& c = scenario.controller;
   ObcaRiskMpcOptions o;

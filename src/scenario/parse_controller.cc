@@ -14,6 +14,19 @@ namespace swarmpc::internal {
 
 namespace {
 
+/// Reads the integer `name` of `m` into `*out` when present; it must be in lo..hi.
+void ReadInteger(const Context& ctx, MapReader& m, const char* name, int lo, int hi, int* out) {
+  if (const YAML::Node* v = m.Find(name)) {
+    const long long n = ctx.Integer(*v, m.Key(name));
+    if (n < lo || n > hi) {
+      ctx.Fail(*v, m.Key(name),
+               "must be an integer in " + std::to_string(lo) + ".." + std::to_string(hi) +
+                   ", got " + std::to_string(n));
+    }
+    *out = static_cast<int>(n);
+  }
+}
+
 /// Reads one key under `controller:` into the spec.
 using ControllerKeyParser = void (*)(const Context& ctx, const YAML::Node& node,
                                      const std::string& key, ControllerSpec* spec);
@@ -211,7 +224,36 @@ const std::vector<ControllerKey>& ControllerKeys() {
          }
          m.Read("max_margin", &r.max_margin, Range::kNonNegative);
        },
-       {"orca-mpc", "obca-risk"}},
+       {"orca-mpc", "corridor-mpc", "obca-risk"}},
+      // --- the safe-corridor MPC (docs/corridor.md) ---
+      {"corridor",
+       [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
+         MapReader m(ctx, node, key);
+         m.Allow({"agent_margin", "z_scale", "obstacle_margin", "sensing_radius", "max_neighbors",
+                  "max_obstacles", "penalty", "right_hand_bias", "planner_resolution"});
+         CorridorSpec& c = s->corridor;
+         m.Read("agent_margin", &c.agent_margin, Range::kNonNegative);
+         m.Read("obstacle_margin", &c.obstacle_margin, Range::kNonNegative);
+         if (const YAML::Node* z = m.Find("z_scale")) {
+           c.z_scale = ctx.Number(*z, m.Key("z_scale"));
+           if (!(c.z_scale >= 1.0 && c.z_scale <= 10.0)) {
+             ctx.Fail(*z, m.Key("z_scale"), "must be in [1, 10], got " + Num(c.z_scale));
+           }
+         }
+         m.Read("sensing_radius", &c.sensing_radius, Range::kPositive);
+         ReadInteger(ctx, m, "max_neighbors", 1, 64, &c.max_neighbors);
+         ReadInteger(ctx, m, "max_obstacles", 0, 64, &c.max_obstacles);
+         m.Read("penalty", &c.penalty, Range::kPositive);
+         if (const YAML::Node* b = m.Find("right_hand_bias")) {
+           c.right_hand_bias = ctx.Number(*b, m.Key("right_hand_bias"));
+           if (!(c.right_hand_bias >= 0.0 && c.right_hand_bias < 0.5)) {
+             ctx.Fail(*b, m.Key("right_hand_bias"),
+                      "must be in [0, 0.5) rad, got " + Num(c.right_hand_bias));
+           }
+         }
+         m.Read("planner_resolution", &c.planner_resolution, Range::kPositive);
+       },
+       {"corridor-mpc"}},
       // --- decentralised ORCA controllers (docs/orca.md) ---
       {"orca",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
@@ -265,19 +307,8 @@ const std::vector<ControllerKey>& ControllerKeys() {
            }
          }
          m.Read("sensing_radius", &o.sensing_radius, Range::kPositive);
-         auto integer = [&](const char* name, int lo, int hi, int* out) {
-           if (const YAML::Node* v = m.Find(name)) {
-             const long long n = ctx.Integer(*v, m.Key(name));
-             if (n < lo || n > hi) {
-               ctx.Fail(*v, m.Key(name),
-                        "must be an integer in " + std::to_string(lo) + ".." + std::to_string(hi) +
-                            ", got " + std::to_string(n));
-             }
-             *out = static_cast<int>(n);
-           }
-         };
-         integer("max_neighbors", 1, 64, &o.max_neighbors);
-         integer("max_obstacles", 0, 64, &o.max_obstacles);
+         ReadInteger(ctx, m, "max_neighbors", 1, 64, &o.max_neighbors);
+         ReadInteger(ctx, m, "max_obstacles", 0, 64, &o.max_obstacles);
          m.Read("share_plans", &o.share_plans);
          if (const YAML::Node* p = m.Find("penalty")) {
            MapReader pm(ctx, *p, m.Key("penalty"));
@@ -305,8 +336,15 @@ const std::vector<ControllerKey>& ControllerKeys() {
 
 }  // namespace
 
-ControllerSpec ParseController(const Context& ctx, MapReader m) {
+ControllerSpec ControllerDefaultsFor(const VehicleParams& vehicle) {
   ControllerSpec spec;
+  spec.limits = LimitsForVehicle(vehicle);
+  spec.r_diag = InputWeightsForVehicle(vehicle);
+  return spec;
+}
+
+ControllerSpec ParseController(const Context& ctx, MapReader m, const VehicleParams& vehicle) {
+  ControllerSpec spec = ControllerDefaultsFor(vehicle);
   if (m.Has("type")) {
     spec.type = ctx.String(m.Get("type"), m.Key("type"));
     const std::vector<std::string> known = KnownControllerTypes();

@@ -81,9 +81,10 @@ Scenario BuildScenario(const Context& ctx, const YAML::Node& root) {
   if (top.Has("world")) scenario.world = ParseWorld(ctx, top.Get("world"));
 
   std::optional<MapReader> controller_map;
+  scenario.controller = ControllerDefaultsFor(scenario.vehicle);
   if (top.Has("controller")) {
     controller_map.emplace(ctx, top.Get("controller"), "controller");
-    scenario.controller = ParseController(ctx, *controller_map);
+    scenario.controller = ParseController(ctx, *controller_map, scenario.vehicle);
   }
   std::optional<MapReader> sim_map;
   if (top.Has("simulation")) {
@@ -231,7 +232,8 @@ ScenarioError::ScenarioError(std::string file, int line, std::string key, const 
       key_(std::move(key)) {}
 
 std::vector<std::string> KnownControllerTypes() {
-  return {"tracking", "orca-mpc", "orca", "centralized", "centralized-joint", "obca-risk"};
+  return {"tracking",    "orca-mpc",          "corridor-mpc", "orca",
+          "centralized", "centralized-joint", "obca-risk"};
 }
 
 ScenarioOverride ParseOverride(const std::string& text) {

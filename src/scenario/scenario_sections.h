@@ -21,7 +21,10 @@ WorldSpec ParseWorld(const Context& ctx, const YAML::Node& node);
 const char* KindName(ObstacleSpec::Kind kind);
 
 /// `controller:` — the type and the keys that type accepts.
-ControllerSpec ParseController(const Context& ctx, MapReader m);
+/// The controller settings a scenario without them gets for `vehicle`: limits and input weights
+/// scaled to it (`LimitsForVehicle`).
+ControllerSpec ControllerDefaultsFor(const VehicleParams& vehicle);
+ControllerSpec ParseController(const Context& ctx, MapReader m, const VehicleParams& vehicle);
 
 /// `simulation:` — physics rate, seed, plant options, wind, noise, radio link.
 SimulationSpec ParseSimulation(const Context& ctx, const MapReader& m);

@@ -74,6 +74,12 @@ struct TrackedNeighbor {
   /// 0 for a neighbour that cooperates; else it went silent (distributed mode) and is this much
   /// more uncertain [m] (`Perception::silent_margin`).
   double silent_margin = 0.0;
+  /// Ticks since the plan `pos` comes from was broadcast (−1: predicted by constant velocity,
+  /// no plan held); with no link delay a plan of the last tick is 1 old.
+  long plan_age = -1;
+  /// A plan is held but its newest broadcast did not arrive (lost, or the neighbour withdrew
+  /// its plan): `pos` comes from an older one.
+  bool plan_late = false;
 };
 
 /// A moving obstacle the drone senses, predicted by constant velocity from what it perceives.

@@ -4,6 +4,7 @@
 
 #include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/control/controller.h"
+#include "swarmpc/control/corridor_mpc.h"
 #include "swarmpc/control/obca_risk_mpc.h"
 #include "swarmpc/control/orca_mpc.h"
 #include "swarmpc/control/perception.h"
@@ -26,6 +27,10 @@ CentralizedMpcOptions CentralizedMpcOptionsFor(const Scenario& scenario);
 
 /// Types `orca-mpc` and `orca`: the `orca:` and `risk:` settings and `threads`.
 OrcaMpcOptions OrcaMpcOptionsFor(const Scenario& scenario);
+
+/// Type `corridor-mpc`: the `corridor:` settings (margins and z scale derived from the vehicle
+/// where the file leaves them), `risk:` and `threads`.
+CorridorMpcOptions CorridorMpcOptionsFor(const Scenario& scenario);
 
 /// Type `obca-risk`: `risk:`, the neighbour settings of `orca:` (sensing radius, max
 /// neighbours, plan sharing), the centralised margins, prism and penalty, `time_budget`.

@@ -7,6 +7,7 @@
 
 #include "swarmpc/common/types.h"
 #include "swarmpc/control/centralized_settings.h"
+#include "swarmpc/control/corridor_settings.h"
 #include "swarmpc/control/orca_settings.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/control/tracking_settings.h"
@@ -59,8 +60,9 @@ struct SimulationSpec {
 
 /// Controller settings shared by the controller types.
 struct ControllerSpec {
-  /// `orca-mpc` (decentralised, the default), `orca`, `tracking`, `centralized`,
-  /// `centralized-joint`, `obca-risk` (decentralised polyhedral risk-aware, docs/risk.md).
+  /// `orca-mpc` (decentralised, the default), `corridor-mpc` (decentralised safe corridors,
+  /// docs/corridor.md), `orca`, `tracking`, `centralized`, `centralized-joint`, `obca-risk`
+  /// (decentralised polyhedral risk-aware, docs/risk.md).
   std::string type = "orca-mpc";
   double dt = 0.1;                 ///< control period [s], a multiple of the physics step
   int horizon = 20;                ///< prediction steps T ≥ 1
@@ -76,7 +78,10 @@ struct ControllerSpec {
   CentralizedSpec centralized;
   /// Types `orca-mpc`, `orca`; `obca-risk` uses sensing_radius, max_neighbors, share_plans.
   OrcaSpec orca;
-  RiskSpec risk;  ///< types `orca-mpc`, `obca-risk` (docs/risk.md)
+  /// Type `corridor-mpc`; its derived entries are filled from the vehicle when the controller
+  /// is made (`CorridorSpecForVehicle`).
+  CorridorSpec corridor;
+  RiskSpec risk;  ///< types `orca-mpc`, `corridor-mpc`, `obca-risk` (docs/risk.md)
   /// Worker threads of the per-drone controllers (≥ 0; 0: one per core). Results are the same
   /// for every thread count.
   int threads = 1;

@@ -1,0 +1,111 @@
+#include "swarmpc/control/corridor_mpc.h"
+
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "swarmpc/control/corridor_qp_problem.h"
+
+namespace swarmpc {
+
+CorridorSpec CorridorSpecForVehicle(const CorridorSpec& spec, const VehicleParams& vehicle) {
+  CorridorSpec out = spec;
+  const double r = vehicle.body_radius;
+  const double allowance = 0.25 * r + 0.06;  // r_s − r [m]
+  if (out.agent_margin < 0) out.agent_margin = 2.0 * allowance;
+  if (out.obstacle_margin < 0) out.obstacle_margin = allowance;
+  if (out.z_scale == 0.0) out.z_scale = 2.0;
+  return out;
+}
+
+bool CorridorMpcOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& what) {
+    if (error != nullptr) *error = what;
+    return false;
+  };
+  if (!tracking.IsValid(error)) return false;
+  const CorridorSpec& c = corridor;
+  if (!(c.agent_margin >= 0) || !(c.obstacle_margin >= 0)) return fail("margins must be >= 0");
+  if (!(c.z_scale >= 1.0)) return fail("z_scale must be >= 1");
+  if (!(c.sensing_radius > 0)) return fail("sensing_radius must be > 0");
+  if (c.max_neighbors < 1 || c.max_obstacles < 0) {
+    return fail("max_neighbors must be >= 1 and max_obstacles >= 0");
+  }
+  if (!(c.penalty > 0) || !std::isfinite(c.penalty)) return fail("penalty must be > 0");
+  if (!(c.right_hand_bias >= 0 && c.right_hand_bias < 0.5)) {
+    return fail("right_hand_bias must be in [0, 0.5)");
+  }
+  if (!(c.planner_resolution > 0)) return fail("planner_resolution must be > 0");
+  if (threads < 0) return fail("threads must be >= 0");
+  if (!(risk.alpha > 0 && risk.alpha < 1)) return fail("risk alpha must be in (0, 1)");
+  if (!(risk.theta >= 0) || !(risk.max_margin >= 0)) {
+    return fail("risk theta and max_margin must be >= 0");
+  }
+  if (risk.samples < 1) return fail("risk samples must be >= 1");
+  return true;
+}
+
+std::shared_ptr<const PathPlanner> CorridorMpcOptions::MakePathPlanner(
+    const WorldSpec& world) const {
+  if (world.obstacles.empty()) return nullptr;
+  PathPlannerOptions po;
+  po.resolution = corridor.planner_resolution;
+  po.clearance = ObstacleDistance() + 0.5 * MaxStep() + 0.05;  // a little more than the rows
+  return std::make_shared<PathPlanner>(world.bounds_min, world.bounds_max, world.ObstacleShapes(),
+                                       po);
+}
+
+namespace {
+
+std::shared_ptr<const CorridorQpProblem> MakeCorridorProblem(const VehicleParams& vehicle,
+                                                             const WorldSpec& world,
+                                                             int num_agents,
+                                                             const CorridorMpcOptions& options) {
+  std::string error;
+  if (num_agents < 1) throw std::invalid_argument("corridor-mpc: needs at least one agent");
+  if (!options.IsValid(&error)) throw std::invalid_argument("corridor-mpc: " + error);
+  return std::make_shared<const CorridorQpProblem>(vehicle, world, options);
+}
+
+}  // namespace
+
+CorridorMpc::CorridorMpc(const VehicleParams& vehicle, const WorldSpec& world, int num_agents,
+                         const CorridorMpcOptions& options)
+    : DecentralizedMpc(MakeCorridorProblem(vehicle, world, num_agents, options), world,
+                       num_agents, options.threads) {}
+
+const CorridorQpProblem& CorridorMpc::corridor_problem() const {
+  return static_cast<const CorridorQpProblem&>(problem());
+}
+
+const CorridorMpcOptions& CorridorMpc::options() const { return corridor_problem().options(); }
+
+int CorridorMpc::rows_per_stage() const { return corridor_problem().rows_per_stage(); }
+
+const OcpQp& CorridorMpc::last_qp(int agent) const {
+  return CorridorQpProblem::LastQp(data(agent));
+}
+
+double CorridorMpc::last_violation(int agent) const {
+  return CorridorQpProblem::LastViolation(data(agent));
+}
+
+std::unique_ptr<SwarmController> MakeCorridorMpcController(const ControllerSetup& setup,
+                                                           const CorridorMpcOptions& options) {
+  return MakeDecentralizedSwarmController(
+      "corridor-mpc",
+      std::make_unique<CorridorMpc>(setup.vehicle, setup.world, setup.num_agents, options));
+}
+
+std::unique_ptr<DroneController> MakeCorridorMpcDroneController(const ControllerSetup& setup,
+                                                                const CorridorMpcOptions& options,
+                                                                int agent) {
+  CorridorMpcOptions one = options;
+  one.threads = 1;  // one drone per process
+  return MakeDecentralizedDroneController(
+      "corridor-mpc",
+      std::make_unique<CorridorMpc>(setup.vehicle, setup.world, setup.num_agents, one), agent);
+}
+
+}  // namespace swarmpc

@@ -1,6 +1,7 @@
 // `swarmpc bench`: the benchmark command group. `bench qp` times the structured QP solver
 // against the IPOPT reference on the closed-loop firefly tracking QP sequences;
-// `bench orca` (bench_orca_command.cc) times the decentralised ORCA-MPC.
+// `bench orca` (bench_orca_command.cc) times the decentralised ORCA-MPC; `bench missions`
+// (bench_missions_command.cc) flies a directory of scenario files and tabulates them.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cstdio>
@@ -18,6 +19,8 @@ namespace swarmpc::cli {
 
 // Defined in bench_orca_command.cc: adds `bench orca` to `bench` and returns its runner.
 CommandRunner AddBenchOrcaCommand(CLI::App* bench);
+// Defined in bench_missions_command.cc.
+CommandRunner AddBenchMissionsCommand(CLI::App* bench);
 // Defined in distributed_command.cc.
 CommandRunner AddBenchDdsCommand(CLI::App* bench);
 
@@ -230,7 +233,9 @@ const bool kRegistered = RegisterCommand(50, [](CLI::App& app) -> CommandRunner 
   CLI::App* orca = bench->get_subcommand("orca");
   CommandRunner run_dds = AddBenchDdsCommand(bench);
   CLI::App* dds = bench->get_subcommand("dds");
-  return [qp, args, orca, run_orca, dds, run_dds]() -> int {
+  CommandRunner run_missions = AddBenchMissionsCommand(bench);
+  CLI::App* missions = bench->get_subcommand("missions");
+  return [qp, args, orca, run_orca, dds, run_dds, missions, run_missions]() -> int {
     if (*qp) {
       try {
         return RunBenchQp(*args);
@@ -240,7 +245,8 @@ const bool kRegistered = RegisterCommand(50, [](CLI::App& app) -> CommandRunner 
     }
     if (*orca) return run_orca();
     if (*dds) return run_dds();
-    throw UsageError("bench: give a benchmark (qp, orca, dds)");
+    if (*missions) return run_missions();
+    throw UsageError("bench: give a benchmark (qp, orca, dds, missions)");
   };
 });
 

@@ -237,12 +237,7 @@ int main(int argc, char** argv) {
 
   try {
     if (*run) {
-      if (threads) {
-        if (*threads < 0 || *threads > 1024) {
-          throw UsageError("--threads must be an integer in 0..1024 (0: one per core)");
-        }
-        sets.push_back("controller.threads=" + std::to_string(*threads));
-      }
+      if (threads) sets.push_back(swarmpc::cli::ThreadsOverride(*threads));
       return RunCommand(scenario_arg, out_dir, controller, seed, sets, quiet);
     }
     if (*scenarios) return ScenariosCommand();

@@ -28,4 +28,11 @@ std::vector<ScenarioOverride> CollectOverrides(const std::vector<std::string>& s
   return overrides;
 }
 
+std::string ThreadsOverride(long long threads) {
+  if (threads < 0 || threads > 1024) {
+    throw UsageError("--threads must be an integer in 0..1024 (0: one per core)");
+  }
+  return "controller.threads=" + std::to_string(threads);
+}
+
 }  // namespace swarmpc::cli

@@ -17,4 +17,8 @@ std::vector<ScenarioOverride> CollectOverrides(const std::vector<std::string>& s
                                                const std::string& controller,
                                                const std::optional<long long>& seed);
 
+/// The `--set` text of `--threads N` (worker threads of the per-drone controllers, 0: one per
+/// core): "controller.threads=N". Throws UsageError unless N is in 0..1024.
+std::string ThreadsOverride(long long threads);
+
 }  // namespace swarmpc::cli

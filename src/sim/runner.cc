@@ -28,6 +28,7 @@ SampleStats SampleStats::Of(std::vector<double> values) {
   };
   s.p50 = rank(0.50);
   s.p95 = rank(0.95);
+  s.p99 = rank(0.99);
   s.max = values.back();
   return s;
 }

@@ -14,6 +14,7 @@ TEST(SampleStatsTest, NearestRankPercentiles) {
   EXPECT_DOUBLE_EQ(s.mean, 50.5);
   EXPECT_DOUBLE_EQ(s.p50, 50);
   EXPECT_DOUBLE_EQ(s.p95, 95);
+  EXPECT_DOUBLE_EQ(s.p99, 99);
   EXPECT_DOUBLE_EQ(s.max, 100);
   EXPECT_NEAR(s.std, 29.011491975882016, 1e-12);
   EXPECT_EQ(SampleStats::Of({}).count, 0);

@@ -14,9 +14,9 @@
 
 namespace swarmpc {
 
-/// Summary statistics of a sample (all zero for an empty sample).
+/// Summary statistics of a sample (all zero for an empty sample); nearest-rank percentiles.
 struct SampleStats {
-  double mean = 0, std = 0, p50 = 0, p95 = 0, max = 0;
+  double mean = 0, std = 0, p50 = 0, p95 = 0, p99 = 0, max = 0;
   long count = 0;
   static SampleStats Of(std::vector<double> values);
 };

@@ -47,7 +47,8 @@ TEST(MissionSummaryTest, OnlyStallsLongerThanTheMinimumCount) {
   int agents = -1;
   EXPECT_NEAR(DeadlockTime(s, r, {}, &agents), 3.0, 1e-12);
   EXPECT_EQ(agents, 1);
-  EXPECT_NEAR(DeadlockTime(s, r, {0.05, 1.0}, &agents), 4.0, 1e-12);  // b's stall counts too
+  // With a 1 s minimum b counts too: the union of ticks 10..39 and 30..44 is 3.5 s.
+  EXPECT_NEAR(DeadlockTime(s, r, {0.05, 1.0}, &agents), 3.5, 1e-12);
   EXPECT_EQ(agents, 2);
 }
 

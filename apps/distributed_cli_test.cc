@@ -70,6 +70,28 @@ TEST(DistributedCliTest, LaunchHexagonSwapGivesTheInProcessOutcomeAndTrajectory)
   }
 }
 
+TEST(DistributedCliTest, CorridorMpcOverDdsFliesTheInProcessTrajectory) {
+  // Each agent process runs the safe-corridor policy on the plans the others publish.
+  const fs::path dir = TempDir("launch_corridor");
+  const std::string common = " --controller corridor-mpc --set duration=6 -q --out ";
+  const Result local = RunCli("run hexagon-swap" + common + (dir / "local").string());
+  ASSERT_EQ(local.exit_code, 0) << local.output;
+  const Result r = RunCli("launch hexagon-swap --domain " + Domain(6) + common +
+                          (dir / "launch").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json a = ReadJson(dir / "local" / "metrics.json");
+  const json b = ReadJson(dir / "launch" / "metrics.json");
+  EXPECT_EQ(b["controller"], "corridor-mpc");
+  for (const char* key : {"reached", "collisions", "min_agent_clearance_m", "solver_failures"}) {
+    EXPECT_EQ(a[key], b[key]) << key;
+  }
+  std::ifstream ta(dir / "local" / "trajectory.csv"), tb(dir / "launch" / "trajectory.csv");
+  const std::string sa((std::istreambuf_iterator<char>(ta)), {});
+  const std::string sb((std::istreambuf_iterator<char>(tb)), {});
+  EXPECT_FALSE(sa.empty());
+  EXPECT_EQ(sa, sb);
+}
+
 TEST(DistributedCliTest, AKilledAgentIsAvoidedAndARestartedOneRejoins) {
   const fs::path dir = TempDir("launch_kill");
   const Result killed =

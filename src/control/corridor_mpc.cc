@@ -59,8 +59,7 @@ std::shared_ptr<const PathPlanner> CorridorMpcOptions::MakePathPlanner(
 namespace {
 
 std::shared_ptr<const CorridorQpProblem> MakeCorridorProblem(const VehicleParams& vehicle,
-                                                             const WorldSpec& world,
-                                                             int num_agents,
+                                                             const WorldSpec& world, int num_agents,
                                                              const CorridorMpcOptions& options) {
   std::string error;
   if (num_agents < 1) throw std::invalid_argument("corridor-mpc: needs at least one agent");
@@ -72,8 +71,8 @@ std::shared_ptr<const CorridorQpProblem> MakeCorridorProblem(const VehicleParams
 
 CorridorMpc::CorridorMpc(const VehicleParams& vehicle, const WorldSpec& world, int num_agents,
                          const CorridorMpcOptions& options)
-    : DecentralizedMpc(MakeCorridorProblem(vehicle, world, num_agents, options), world,
-                       num_agents, options.threads) {}
+    : DecentralizedMpc(MakeCorridorProblem(vehicle, world, num_agents, options), world, num_agents,
+                       options.threads) {}
 
 const CorridorQpProblem& CorridorMpc::corridor_problem() const {
   return static_cast<const CorridorQpProblem&>(problem());

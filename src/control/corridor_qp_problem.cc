@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "drone_problem_util.h"
 #include "orca_common.h"
@@ -49,6 +51,7 @@ struct CorridorQpProblem::Data final : DroneProblemData {
   OcpQpSolution solution;
   std::vector<Vec3> ref;  // p̄_0..p̄_N
   double violation = 0.0;
+  std::vector<std::pair<double, int>> nearest;  // (reference distance², neighbour), per stage
 };
 
 CorridorQpProblem::CorridorQpProblem(const VehicleParams& vehicle, const WorldSpec& world,
@@ -65,7 +68,9 @@ CorridorQpProblem::CorridorQpProblem(const VehicleParams& vehicle, const WorldSp
     throw std::invalid_argument("corridor-mpc: unknown QP solver '" + options_.tracking.solver +
                                 "'");
   }
-  sensing_.max_neighbors = c.max_neighbors;
+  // Candidates: twice the rows, so that each stage can keep the K whose references are
+  // nearest at that stage (a symmetric choice: both drones of a pair see the same distance).
+  sensing_.max_neighbors = 2 * c.max_neighbors;
   sensing_.sensing_radius = c.sensing_radius;
   sensing_.approach_time_s = options_.tracking.horizon * options_.tracking.dt;
   sensing_.share_plans = true;
@@ -108,6 +113,7 @@ std::unique_ptr<DroneProblemData> CorridorQpProblem::CreateData() const {
   }
   d->solver = MakeQpSolver(options_.tracking.solver);
   d->ref.resize(static_cast<size_t>(n_h) + 1);
+  d->nearest.reserve(static_cast<size_t>(sensing_.max_neighbors));
   return d;
 }
 
@@ -124,10 +130,16 @@ DroneSolution CorridorQpProblem::Solve(const DroneSituation& s, DroneProblemData
   ReferencePoints(s, &d);
   d.qp.x0 = s.x0;
   d.violation = 0.0;
+  // A neighbour whose newest plan is missing while it may reach this drone within the
+  // horizon: keep the own committed plan, around which it planned.
+  const double reach = pair_radius_ + 2.0 * options_.MaxStep() * options_.tracking.horizon;
+  for (const TrackedNeighbor& nb : s.neighbors) {
+    if (nb.plan_late && s.have_plan && (Position(s.x0) - nb.pos[0]).norm() < reach) return {};
+  }
   for (int l = 1; l <= options_.tracking.horizon; ++l) {
     OcpQpStage& st = d.qp.stages[static_cast<size_t>(l)];
     internal::TrackTarget(s.target, &st);
-    if (!NeighborRows(s, l, &d)) return {};
+    NeighborRows(s, l, &d);
     ObstacleRows(s, l, &d);
     MovingRows(s, l, &d);
   }
@@ -156,26 +168,39 @@ void CorridorQpProblem::ReferencePoints(const DroneSituation& s, Data* d) const 
   }
 }
 
-bool CorridorQpProblem::NeighborRows(const DroneSituation& s, int l, Data* d) const {
-  // One plane per neighbour on p_l; O(K) per stage.
+void CorridorQpProblem::NeighborRows(const DroneSituation& s, int l, Data* d) const {
+  // One plane on p_l for each of the K candidates whose references are nearest at step l
+  // (z-scaled, ties by index), in ascending index; O(C log C) per stage for C = 2K candidates.
   const CorridorSpec& c = options_.corridor;
   const size_t ls = static_cast<size_t>(l);
   OcpQpStage& st = d->qp.stages[ls];
   const Vec3& own = d->ref[ls];
+  const Vec3 e(1.0, 1.0, 1.0 / c.z_scale);
+  d->nearest.clear();
+  for (size_t k = 0; k < s.neighbors.size(); ++k) {
+    const TrackedNeighbor& nb = s.neighbors[k];
+    d->nearest.emplace_back(e.cwiseProduct(own - nb.pos[ls]).squaredNorm(), static_cast<int>(k));
+  }
+  const size_t keep = std::min(d->nearest.size(), static_cast<size_t>(c.max_neighbors));
+  std::partial_sort(d->nearest.begin(), d->nearest.begin() + static_cast<long>(keep),
+                    d->nearest.end(), [&](const auto& x, const auto& y) {
+                      return x.first != y.first ? x.first < y.first
+                                                : s.neighbors[static_cast<size_t>(x.second)].id <
+                                                      s.neighbors[static_cast<size_t>(y.second)].id;
+                    });
+  d->nearest.resize(keep);
+  std::sort(d->nearest.begin(), d->nearest.end(), [&](const auto& x, const auto& y) {
+    return s.neighbors[static_cast<size_t>(x.second)].id <
+           s.neighbors[static_cast<size_t>(y.second)].id;
+  });
   for (int r = 0; r < c.max_neighbors; ++r) {
-    if (r >= static_cast<int>(s.neighbors.size())) {
+    if (r >= static_cast<int>(d->nearest.size())) {
       FreeRow(&st, r);
       continue;
     }
-    const TrackedNeighbor& nb = s.neighbors[static_cast<size_t>(r)];
+    const TrackedNeighbor& nb =
+        s.neighbors[static_cast<size_t>(d->nearest[static_cast<size_t>(r)].second)];
     const Vec3& pj = nb.pos[ls];
-    // A neighbour whose newest plan is missing while it may reach this drone within the
-    // horizon: keep the own committed plan, around which it planned.
-    if (nb.plan_late && s.have_plan && l == 1 &&
-        (Position(s.x0) - nb.pos[0]).norm() <
-            pair_radius_ + 2.0 * options_.MaxStep() * options_.tracking.horizon) {
-      return false;
-    }
     // Reciprocal when both plan from the same pair of references: both plans broadcast at the
     // last tick, or neither drone has one yet (both at constant velocity from what they see).
     const bool same_pair = s.have_plan ? nb.plan_age == 1 : nb.plan_age < 0;
@@ -195,7 +220,6 @@ bool CorridorQpProblem::NeighborRows(const DroneSituation& s, int l, Data* d) co
     st.C.row(r).head<3>() = h.a.transpose();
     st.d_lo[r] = h.b;
   }
-  return true;
 }
 
 void CorridorQpProblem::ObstacleRows(const DroneSituation& s, int l, Data* d) const {

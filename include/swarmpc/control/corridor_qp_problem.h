@@ -14,7 +14,9 @@ namespace swarmpc {
 /// The safe-corridor problem of one drone, built from its `DroneSituation`:
 ///  1. the reference points p̄_l, l = 1..N: its previous plan shifted by one step (its last
 ///     point held: plans end in hover), or constant velocity from the measurement without one;
-///  2. for every neighbour and step l, `PairHalfSpace` between p̄_l and the neighbour's
+///  2. at each step l, for the K = `max_neighbors` of the 2K sensed neighbours whose
+///     references are nearest to p̄_l (z-scaled; a symmetric choice), `PairHalfSpace` between
+///     p̄_l and the neighbour's
 ///     broadcast plan at the same time, reciprocal when both plans were broadcast at the last
 ///     tick (or neither drone has one: both predicted at constant velocity) and the neighbour is
 ///     not silent, with the pair radius grown for the time
@@ -60,7 +62,7 @@ class CorridorQpProblem final : public DroneProblem {
  private:
   struct Data;
   void ReferencePoints(const DroneSituation& s, Data* d) const;
-  bool NeighborRows(const DroneSituation& s, int l, Data* d) const;
+  void NeighborRows(const DroneSituation& s, int l, Data* d) const;
   void ObstacleRows(const DroneSituation& s, int l, Data* d) const;
   void MovingRows(const DroneSituation& s, int l, Data* d) const;
   DroneSolution SolveQp(Data* d) const;
@@ -71,7 +73,7 @@ class CorridorQpProblem final : public DroneProblem {
   std::vector<Polytope> obstacles_;
   std::vector<MovingObstacleSpec> moving_;
   int obstacle_rows_ = 0, moving_rows_ = 0;
-  double pair_radius_ = 0.0;      // R' (inter-sample) [m]
+  double pair_radius_ = 0.0;        // R' (inter-sample) [m]
   double obstacle_distance_ = 0.0;  // d_min + max_step / 2 [m]
 };
 

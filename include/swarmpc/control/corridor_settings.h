@@ -9,12 +9,12 @@ namespace swarmpc {
 /// `obstacle_margin` from every polytope. Negative margins and a `z_scale` of 0 mean "derived
 /// from the vehicle" (`CorridorSpec::ForVehicle`).
 struct CorridorSpec {
-  double agent_margin = -1.0;    ///< [m] ≥ 0 added to the two body radii; < 0: derived
-  double z_scale = 0.0;          ///< ≥ 1, vertical stretch of the ellipsoid; 0: derived
+  double agent_margin = -1.0;     ///< [m] ≥ 0 added to the two body radii; < 0: derived
+  double z_scale = 0.0;           ///< ≥ 1, vertical stretch of the ellipsoid; 0: derived
   double obstacle_margin = -1.0;  ///< [m] ≥ 0; < 0: derived
-  double sensing_radius = 10.0;  ///< [m] > 0; drones farther away are not seen
-  int max_neighbors = 10;        ///< K ≥ 1 neighbours per drone problem
-  int max_obstacles = 6;         ///< polytopes per drone problem, the nearest within reach
+  double sensing_radius = 10.0;   ///< [m] > 0; drones farther away are not seen
+  int max_neighbors = 10;         ///< K ≥ 1 neighbours per drone problem
+  int max_obstacles = 6;          ///< polytopes per drone problem, the nearest within reach
   /// Exact-penalty weight [1/m] on a corridor row's violation: large enough that a plan inside
   /// all corridors is the solution whenever one exists; the violation only absorbs what the
   /// tracking error and noise make infeasible.

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 
 #include "swarmpc/common/types.h"
 #include "swarmpc/dynamics/vehicle.h"
@@ -25,33 +26,37 @@ struct MpcLimits {
   Input input = Input(2.0, 1.0, 1.0, 1.0);  ///< thrust deviation from hover [N], moments [N m]
 };
 
-/// The limits and input weights above are the firefly's (mass 1.5 kg, inertia diag(0.0347563,
-/// 0.0458929, 0.0977) kg m²). For another vehicle they ask for the same accelerations: the
-/// thrust limit scales with the mass, each moment limit with its inertia, capped at 90 % of the
-/// thrust the rotors can add or take away from hover; the input weights scale by the inverse
-/// squares, so that the cost of an acceleration is the same. The firefly's values come out
-/// unchanged (every scale is exactly 1).
+/// The limits and input weights above are the firefly's, tuned for it in the thesis. Another
+/// vehicle gets limits from its own thrust: half of what its rotors can add to (or take from)
+/// the hover thrust, u1 ≤ ½ min(T_max − m g, m g); half of the body moments its rotors can make
+/// with that per-rotor margin ΔF = min(F_max − F_hover, F_hover): roll Σ|y_i| ΔF, pitch
+/// Σ|x_i| ΔF, yaw n k_M/k_F ΔF (all halved). The input weights scale by the inverse squares of
+/// the limits' ratios to the firefly's, so that a full input costs what it costs the firefly.
+/// The firefly keeps its tuned values exactly.
 inline MpcLimits LimitsForVehicle(const VehicleParams& vehicle) {
   MpcLimits limits;
-  const Vec3 inertia_scale = vehicle.inertia.cwiseQuotient(Vec3(0.0347563, 0.0458929, 0.0977));
-  const double mass_scale = vehicle.mass / 1.5;
-  if (mass_scale == 1.0 && inertia_scale == Vec3::Ones()) return limits;
-  const double max_thrust = static_cast<double>(vehicle.rotors.size()) * vehicle.force_constant *
-                            vehicle.max_rotor_speed * vehicle.max_rotor_speed;
-  const double authority = std::min(max_thrust - vehicle.hover_thrust(), vehicle.hover_thrust());
-  limits.input[0] = std::min(limits.input[0] * mass_scale, 0.9 * std::max(authority, 0.0));
-  for (int i = 0; i < 3; ++i) limits.input[1 + i] *= inertia_scale[i];
+  if (vehicle.name == "firefly") return limits;
+  const double n = static_cast<double>(vehicle.rotors.size());
+  if (n < 1) return limits;
+  const double f_max = vehicle.force_constant * vehicle.max_rotor_speed * vehicle.max_rotor_speed;
+  const double f_hover = vehicle.hover_thrust() / n;
+  const double margin = std::max(std::min(f_max - f_hover, f_hover), 0.0);
+  double sum_x = 0.0, sum_y = 0.0;
+  for (const Rotor& r : vehicle.rotors) {
+    sum_x += std::abs(r.position.x());
+    sum_y += std::abs(r.position.y());
+  }
+  const Input authority(n * margin, sum_y * margin, sum_x * margin,
+                        n * vehicle.moment_constant * margin);
+  for (int i = 0; i < 4; ++i) {
+    if (authority[i] > 0) limits.input[i] = 0.5 * authority[i];
+  }
   return limits;
 }
 /// The input weights diag(R) for `vehicle`, scaled as `LimitsForVehicle` says.
 inline Input InputWeightsForVehicle(const VehicleParams& vehicle) {
-  const Vec3 inertia_scale = vehicle.inertia.cwiseQuotient(Vec3(0.0347563, 0.0458929, 0.0977));
-  const double mass_scale = vehicle.mass / 1.5;
-  Input r = DefaultInputWeights();
-  if (mass_scale == 1.0 && inertia_scale == Vec3::Ones()) return r;
-  r[0] /= mass_scale * mass_scale;
-  for (int i = 0; i < 3; ++i) r[1 + i] /= inertia_scale[i] * inertia_scale[i];
-  return r;
+  const Input ratio = LimitsForVehicle(vehicle).input.cwiseQuotient(MpcLimits{}.input);
+  return DefaultInputWeights().cwiseQuotient(ratio.cwiseProduct(ratio));
 }
 
 /// Weight on the last predicted state of an MPC.

@@ -20,6 +20,7 @@
 #include <utility>
 #include <vector>
 
+#include "../common/enum_names.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/multirotor_model.h"
 #include "swarmpc/dynamics/vehicle.h"
@@ -211,13 +212,11 @@ std::vector<PositionHalfPlane> QpBenchmarkHalfPlanes(double t) {
 }
 
 const char* ToString(QpBenchmarkPlant plant) {
-  switch (plant) {
-    case QpBenchmarkPlant::kLinear:
-      return "linear";
-    case QpBenchmarkPlant::kNonlinear:
-      return "nonlinear";
-  }
-  return "unknown";
+  static constexpr EnumName<QpBenchmarkPlant> kPlantNames[] = {
+      {QpBenchmarkPlant::kLinear, "linear"},
+      {QpBenchmarkPlant::kNonlinear, "nonlinear"},
+  };
+  return NameIn(kPlantNames, plant, "unknown");
 }
 
 bool QpBenchmarkSequenceOptions::IsValid(std::string* error) const {

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <string>
 
+#include "../common/enum_names.h"
+
 namespace swarmpc {
 
 bool QpSolverOptions::IsValid(std::string* error) const {
@@ -24,21 +26,19 @@ bool QpSolverOptions::IsValid(std::string* error) const {
   return true;
 }
 
-const char* ToString(QpStatus status) {
-  switch (status) {
-    case QpStatus::kSolved:
-      return "solved";
-    case QpStatus::kMaxIterations:
-      return "max_iterations";
-    case QpStatus::kInfeasible:
-      return "infeasible";
-    case QpStatus::kTimeBudgetExceeded:
-      return "time_budget_exceeded";
-    case QpStatus::kNumericalError:
-      return "numerical_error";
-  }
-  return "unknown";
-}
+namespace {
+
+constexpr EnumName<QpStatus> kQpStatusNames[] = {
+    {QpStatus::kSolved, "solved"},
+    {QpStatus::kMaxIterations, "max_iterations"},
+    {QpStatus::kInfeasible, "infeasible"},
+    {QpStatus::kTimeBudgetExceeded, "time_budget_exceeded"},
+    {QpStatus::kNumericalError, "numerical_error"},
+};
+
+}  // namespace
+
+const char* ToString(QpStatus status) { return NameIn(kQpStatusNames, status, "unknown"); }
 
 std::string QpSummary::BriefReport() const {
   char buffer[256];

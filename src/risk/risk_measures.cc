@@ -8,6 +8,8 @@
 #include <limits>
 #include <vector>
 
+#include "../common/enum_names.h"
+
 namespace swarmpc {
 namespace {
 
@@ -141,6 +143,13 @@ double LowerNormalQuantile(double p) {
   return x;
 }
 
+constexpr EnumName<RiskType> kRiskTypeNames[] = {
+    {RiskType::kDeterministic, "deterministic"},
+    {RiskType::kChance, "chance"},
+    {RiskType::kCvar, "cvar"},
+    {RiskType::kDrCvar, "dr-cvar"},
+};
+
 }  // namespace
 
 double EmpiricalCvar(std::span<const double> losses, double alpha) {
@@ -222,25 +231,11 @@ double RiskMargin(const RiskSpec& spec, std::span<const Vec3> errors, const Vec3
 }
 
 std::string_view RiskTypeName(RiskType type) {
-  switch (type) {
-    case RiskType::kDeterministic:
-      return "deterministic";
-    case RiskType::kChance:
-      return "chance";
-    case RiskType::kCvar:
-      return "cvar";
-    case RiskType::kDrCvar:
-      return "dr-cvar";
-  }
-  return "deterministic";
+  return NameIn(kRiskTypeNames, type, "deterministic");
 }
 
 std::optional<RiskType> ParseRiskType(std::string_view name) {
-  for (const RiskType type :
-       {RiskType::kDeterministic, RiskType::kChance, RiskType::kCvar, RiskType::kDrCvar}) {
-    if (name == RiskTypeName(type)) return type;
-  }
-  return std::nullopt;
+  return ValueIn(kRiskTypeNames, name);
 }
 
 }  // namespace swarmpc

@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "../common/enum_names.h"
 #include "scenario_sections.h"
 
 namespace swarmpc::internal {
@@ -225,15 +226,12 @@ MovingObstacleSpec ParseMovingObstacle(const Context& ctx, const YAML::Node& nod
 }  // namespace
 
 const char* KindName(ObstacleSpec::Kind kind) {
-  switch (kind) {
-    case ObstacleSpec::Kind::kBox:
-      return "box";
-    case ObstacleSpec::Kind::kPolytope:
-      return "polytope";
-    case ObstacleSpec::Kind::kHull:
-      return "hull";
-  }
-  return "obstacle";
+  static constexpr EnumName<ObstacleSpec::Kind> kKindNames[] = {
+      {ObstacleSpec::Kind::kBox, "box"},
+      {ObstacleSpec::Kind::kPolytope, "polytope"},
+      {ObstacleSpec::Kind::kHull, "hull"},
+  };
+  return NameIn(kKindNames, kind, "obstacle");
 }
 
 WorldSpec ParseWorld(const Context& ctx, const YAML::Node& node) {

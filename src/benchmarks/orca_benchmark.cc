@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/dynamics/mixer.h"
 #include "swarmpc/geometry/neighbor_index.h"
 #include "swarmpc/nlp/qp_solvers.h"
@@ -80,42 +81,42 @@ void Report(const OrcaBenchmarkProgress& progress, const std::string& message) {
 // --- options ---------------------------------------------------------------------------------
 
 bool OrcaBenchmarkOptions::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& what) {
-    if (error != nullptr) *error = what;
-    return false;
-  };
   if (max_neighbors < 1 || max_neighbors > 64) {
-    return fail("max_neighbors must be in 1..64, got " + std::to_string(max_neighbors));
+    return Invalid(error, "max_neighbors must be in 1..64, got " + std::to_string(max_neighbors));
   }
   if (drone_case_agents < max_neighbors + 1 || drone_case_agents > 10000) {
-    return fail("drone_case_agents must be in " + std::to_string(max_neighbors + 1) +
-                "..10000 (every drone needs max_neighbors others), got " +
-                std::to_string(drone_case_agents));
+    return Invalid(error, "drone_case_agents must be in " + std::to_string(max_neighbors + 1) +
+                              "..10000 (every drone needs max_neighbors others), got " +
+                              std::to_string(drone_case_agents));
   }
-  if (drone_case_steps < 1) return fail("drone_case_steps must be >= 1");
+  if (drone_case_steps < 1) return Invalid(error, "drone_case_steps must be >= 1");
   if (reference_drones < 0 || reference_drones > drone_case_agents) {
-    return fail("reference_drones must be in 0..drone_case_agents (" +
-                std::to_string(drone_case_agents) + "), got " + std::to_string(reference_drones));
+    return Invalid(error, "reference_drones must be in 0..drone_case_agents (" +
+                              std::to_string(drone_case_agents) + "), got " +
+                              std::to_string(reference_drones));
   }
-  if (sizes.empty()) return fail("sizes: give at least one swarm size");
+  if (sizes.empty()) return Invalid(error, "sizes: give at least one swarm size");
   for (int n : sizes) {
-    if (n < 2 || n > 10000) return fail("size " + std::to_string(n) + " is not in 2..10000");
-  }
-  if (threads.empty()) return fail("threads: give at least one thread count");
-  for (int t : threads) {
-    if (t < 0 || t > 1024) {
-      return fail("thread count " + std::to_string(t) + " is not in 0..1024 (0: one per core)");
+    if (n < 2 || n > 10000) {
+      return Invalid(error, "size " + std::to_string(n) + " is not in 2..10000");
     }
   }
-  if (scaling_steps < 1) return fail("scaling_steps must be >= 1");
-  if (!(spacing >= 1.0) || !std::isfinite(spacing)) return fail("spacing must be >= 1 m");
-  if (horizon < 1 || horizon > 200) return fail("horizon must be in 1..200");
-  if (!(sensing_radius > 0) || !std::isfinite(sensing_radius)) {
-    return fail("sensing_radius must be > 0");
+  if (threads.empty()) return Invalid(error, "threads: give at least one thread count");
+  for (int t : threads) {
+    if (t < 0 || t > 1024) {
+      return Invalid(error,
+                     "thread count " + std::to_string(t) + " is not in 0..1024 (0: one per core)");
+    }
   }
-  if (solver.empty()) return fail("solver: empty backend name");
+  if (scaling_steps < 1) return Invalid(error, "scaling_steps must be >= 1");
+  if (!(spacing >= 1.0) || !std::isfinite(spacing)) return Invalid(error, "spacing must be >= 1 m");
+  if (horizon < 1 || horizon > 200) return Invalid(error, "horizon must be in 1..200");
+  if (!(sensing_radius > 0) || !std::isfinite(sensing_radius)) {
+    return Invalid(error, "sensing_radius must be > 0");
+  }
+  if (solver.empty()) return Invalid(error, "solver: empty backend name");
   if (reference_drones > 0 && reference_solver.empty()) {
-    return fail("reference_solver: empty backend name");
+    return Invalid(error, "reference_solver: empty backend name");
   }
   return true;
 }
@@ -369,8 +370,7 @@ nlohmann::json StatsJson(const SampleStats& s) {
 
 OrcaBenchmarkResult RunOrcaBenchmark(const OrcaBenchmarkOptions& options,
                                      const OrcaBenchmarkProgress& progress) {
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("bench orca: " + error);
+  RequireValid(options, "bench orca");
   if (!QpBackendAvailable(options.solver)) {
     throw std::invalid_argument("bench orca: QP backend '" + options.solver +
                                 "' is not available in this build");

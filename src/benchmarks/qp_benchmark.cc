@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "../common/enum_names.h"
+#include "swarmpc/common/check.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/multirotor_model.h"
 #include "swarmpc/dynamics/vehicle.h"
@@ -173,17 +174,13 @@ std::string QpBenchmarkCase::Name() const {
 }
 
 bool QpBenchmarkCase::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
   if (horizon < 1 || horizon > kMaxHorizon) {
-    return fail("horizon must be in 1.." + std::to_string(kMaxHorizon) + ", got " +
-                std::to_string(horizon));
+    return Invalid(error, "horizon must be in 1.." + std::to_string(kMaxHorizon) + ", got " +
+                              std::to_string(horizon));
   }
   if (constraints_per_stage < 0 || constraints_per_stage > kMaxHalfPlanes) {
-    return fail("constraints_per_stage must be in 0.." + std::to_string(kMaxHalfPlanes) + ", got " +
-                std::to_string(constraints_per_stage));
+    return Invalid(error, "constraints_per_stage must be in 0.." + std::to_string(kMaxHalfPlanes) +
+                              ", got " + std::to_string(constraints_per_stage));
   }
   if (error != nullptr) error->clear();
   return true;
@@ -220,14 +217,10 @@ const char* ToString(QpBenchmarkPlant plant) {
 }
 
 bool QpBenchmarkSequenceOptions::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
-  if (steps < 1) return fail("steps must be at least 1, got " + std::to_string(steps));
+  if (steps < 1) return Invalid(error, "steps must be at least 1, got " + std::to_string(steps));
   if (!(half_plane_l2 >= 0.0) || !(half_plane_l1 >= 0.0) || !std::isfinite(half_plane_l2) ||
       !std::isfinite(half_plane_l1) || half_plane_l2 + half_plane_l1 <= 0.0) {
-    return fail("half-plane penalties must be finite, >= 0 and not both zero");
+    return Invalid(error, "half-plane penalties must be finite, >= 0 and not both zero");
   }
   return solver_options.IsValid(error);
 }
@@ -255,9 +248,8 @@ int CountActiveGeneralRows(const OcpQp& qp, const OcpQpSolution& solution, doubl
 
 QpBenchmarkSequence GenerateQpBenchmarkSequence(const QpBenchmarkCase& bench_case,
                                                 const QpBenchmarkSequenceOptions& options) {
-  std::string error;
-  if (!bench_case.IsValid(&error)) throw std::invalid_argument("QP benchmark case: " + error);
-  if (!options.IsValid(&error)) throw std::invalid_argument("QP benchmark options: " + error);
+  RequireValid(bench_case, "QP benchmark case");
+  RequireValid(options, "QP benchmark options");
   std::unique_ptr<QpSolver> solver = MakeQpSolver(options.generator);
   if (!solver) {
     throw std::invalid_argument(std::string("QP benchmark: QP backend '") + options.generator +
@@ -355,10 +347,7 @@ bool QpSolverAvailable(const std::string& name) { return MakeQpSolver(name) != n
 QpBenchmarkResult RunQpBenchmark(const QpBenchmarkSequence& sequence, const std::string& candidate,
                                  const std::string& reference,
                                  const QpBenchmarkRunOptions& options) {
-  std::string error;
-  if (!options.solver_options.IsValid(&error)) {
-    throw std::invalid_argument("QP benchmark: " + error);
-  }
+  RequireValid(options.solver_options, "QP benchmark");
   if (options.candidate_passes < 1) {
     throw std::invalid_argument("QP benchmark: candidate_passes must be at least 1");
   }
@@ -455,15 +444,12 @@ std::string QpBenchmarkJson(const std::vector<QpBenchmarkResult>& results) {
 bool WriteQpBenchmarkDump(const QpBenchmarkSequence& sequence, const std::string& directory,
                           std::string* error) {
   namespace fs = std::filesystem;
-  auto fail = [error](const std::string& message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
   const fs::path dir = fs::path(directory) / sequence.bench_case.Name();
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec || !fs::is_directory(dir)) {
-    return fail(dir.string() + ": cannot create directory" + (ec ? ": " + ec.message() : ""));
+    return Invalid(error,
+                   dir.string() + ": cannot create directory" + (ec ? ": " + ec.message() : ""));
   }
   const int steps = static_cast<int>(sequence.instances.size());
   const double dt = TrackingMpcOptions{}.dt;
@@ -482,7 +468,7 @@ bool WriteQpBenchmarkDump(const QpBenchmarkSequence& sequence, const std::string
                   ToString(summary.status), summary.iterations, summary.objective);
     WriteOcpQpDump(sequence.instances[s], out, comment);
     out.close();
-    if (!out) return fail(file.string() + ": cannot write");
+    if (!out) return Invalid(error, file.string() + ": cannot write");
   }
   const fs::path csv_path = dir / "generator.csv";
   std::ofstream csv(csv_path);
@@ -502,7 +488,7 @@ bool WriteQpBenchmarkDump(const QpBenchmarkSequence& sequence, const std::string
     csv << line << ',' << sequence.active_rows[s] << '\n';
   }
   csv.close();
-  if (!csv) return fail(csv_path.string() + ": cannot write");
+  if (!csv) return Invalid(error, csv_path.string() + ": cannot write");
   if (error != nullptr) error->clear();
   return true;
 }

@@ -9,4 +9,11 @@ void FailCheck(const char* condition, const char* file, int line, const std::str
   throw InternalError(what);
 }
 
+void FailValidation(std::string_view context, const std::string& error) {
+  std::string what(context);
+  what += ": ";
+  what += error;
+  throw std::invalid_argument(what);
+}
+
 }  // namespace swarmpc::internal

@@ -6,7 +6,9 @@
 #include <limits>
 #include <stdexcept>
 
+#include "keep_out_checks.h"
 #include "swarm_commands.h"
+#include "swarmpc/common/check.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/common/timing.h"
 #include "swarmpc/geometry/polytope_dual.h"
@@ -21,19 +23,11 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 }  // namespace
 
 bool CentralizedMpcOptions::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& what) {
-    if (error != nullptr) *error = what;
-    return false;
-  };
   if (!tracking.IsValid(error)) return false;
-  if (sqp_iterations < 1) return fail("sqp_iterations must be >= 1");
-  if (!(sqp_tolerance > 0)) return fail("sqp_tolerance must be > 0");
-  if (!(obstacle_margin >= 0) || !(agent_margin >= 0)) return fail("margins must be >= 0");
-  if (prism.sides < 3 || !(prism.radius > 0) || !(prism.half_height > 0)) {
-    return fail("downwash prism needs >= 3 sides and positive sizes");
-  }
-  if (!(collision_l2 >= 0) || !(collision_l1 >= 0)) return fail("collision penalties must be >= 0");
-  if (std::isnan(time_budget_s)) return fail("time budget is NaN");
+  if (sqp_iterations < 1) return Invalid(error, "sqp_iterations must be >= 1");
+  if (!(sqp_tolerance > 0)) return Invalid(error, "sqp_tolerance must be > 0");
+  if (!KeepOutSettingsValid(*this, error)) return false;
+  if (std::isnan(time_budget_s)) return Invalid(error, "time budget is NaN");
   if (!qp_options.IsValid(error)) return false;
   return true;
 }
@@ -46,9 +40,8 @@ std::string CentralizedMpcOptions::ResolvedQpSolver() const {
 CentralizedMpc::CentralizedMpc(const VehicleParams& vehicle, const std::vector<Polytope>& obstacles,
                                int num_agents, const CentralizedMpcOptions& options)
     : vehicle_(vehicle), num_agents_(num_agents), options_(options) {
-  std::string error;
   if (num_agents < 1) throw std::invalid_argument("centralized MPC: needs at least one agent");
-  if (!options.IsValid(&error)) throw std::invalid_argument("centralized MPC: " + error);
+  RequireValid(options, "centralized MPC");
   const std::string backend = options.ResolvedQpSolver();
   options_.tracking.solver = backend;
   for (const Polytope& p : obstacles) obstacles_.push_back(std::make_shared<const Polytope>(p));
@@ -419,10 +412,7 @@ std::unique_ptr<SwarmController> MakeCentralizedController(const ControllerSetup
                                                            const CentralizedMpcOptions& options) {
   const std::string type =
       options.coupling == CentralizedCoupling::kJoint ? "centralized-joint" : "centralized";
-  std::string error;
-  if (!options.IsValid(&error)) {
-    throw std::invalid_argument(std::string("controller '") + type + "': " + error);
-  }
+  RequireValid(options, "controller '" + type + "'");
   const std::string backend = options.ResolvedQpSolver();
   if (options.method == CentralizedMethod::kSqp && !MakeQpSolver(backend)) {
     throw std::invalid_argument(std::string("controller '") + type + "': unknown QP solver '" +

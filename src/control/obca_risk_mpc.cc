@@ -6,6 +6,8 @@
 #include <string>
 #include <utility>
 
+#include "keep_out_checks.h"
+#include "swarmpc/common/check.h"
 #include "swarmpc/control/risk_obca_drone_problem.h"
 
 namespace swarmpc {
@@ -13,29 +15,21 @@ namespace swarmpc {
 // --- options ------------------------------------------------------------------------------------
 
 bool ObcaRiskMpcOptions::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& what) {
-    if (error != nullptr) *error = what;
-    return false;
-  };
   if (!tracking.IsValid(error)) return false;
-  if (!(sensing_radius > 0)) return fail("sensing_radius must be > 0");
-  if (max_neighbors < 1) return fail("max_neighbors must be >= 1");
-  if (!(obstacle_margin >= 0) || !(agent_margin >= 0)) return fail("margins must be >= 0");
-  if (prism.sides < 3 || !(prism.radius > 0) || !(prism.half_height > 0)) {
-    return fail("downwash prism needs >= 3 sides and positive sizes");
-  }
-  if (!(collision_l2 >= 0) || !(collision_l1 >= 0)) return fail("collision penalties must be >= 0");
+  if (!(sensing_radius > 0)) return Invalid(error, "sensing_radius must be > 0");
+  if (max_neighbors < 1) return Invalid(error, "max_neighbors must be >= 1");
+  if (!KeepOutSettingsValid(*this, error)) return false;
   if (!(chance_epsilon > 0) || !std::isfinite(chance_epsilon)) {
-    return fail("chance_epsilon must be finite and > 0");
+    return Invalid(error, "chance_epsilon must be finite and > 0");
   }
-  if (!(planner_resolution > 0)) return fail("planner_resolution must be > 0");
-  if (!(risk.alpha > 0 && risk.alpha < 1)) return fail("risk alpha must be in (0, 1)");
+  if (!(planner_resolution > 0)) return Invalid(error, "planner_resolution must be > 0");
+  if (!(risk.alpha > 0 && risk.alpha < 1)) return Invalid(error, "risk alpha must be in (0, 1)");
   if (!(risk.theta >= 0) || !std::isfinite(risk.theta) || !(risk.max_margin >= 0)) {
-    return fail("risk theta and max_margin must be finite and >= 0");
+    return Invalid(error, "risk theta and max_margin must be finite and >= 0");
   }
-  if (risk.samples < 1) return fail("risk samples must be >= 1");
+  if (risk.samples < 1) return Invalid(error, "risk samples must be >= 1");
   std::string ipopt_error;
-  if (!ipopt.IsValid(&ipopt_error)) return fail("ipopt: " + ipopt_error);
+  if (!ipopt.IsValid(&ipopt_error)) return Invalid(error, "ipopt: " + ipopt_error);
   return true;
 }
 
@@ -58,9 +52,8 @@ std::shared_ptr<const RiskObcaDroneProblem> MakeRiskObcaProblem(const VehiclePar
                                                                 const WorldSpec& world,
                                                                 int num_agents,
                                                                 const ObcaRiskMpcOptions& options) {
-  std::string error;
   if (num_agents < 1) throw std::invalid_argument("obca-risk: needs at least one agent");
-  if (!options.IsValid(&error)) throw std::invalid_argument("obca-risk: " + error);
+  RequireValid(options, "obca-risk");
   return std::make_shared<const RiskObcaDroneProblem>(vehicle, world, options);
 }
 
@@ -117,10 +110,7 @@ ObcaRiskMpcResult ObcaRiskMpc::StepDrone(int agent, long tick, const std::vector
 
 std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const ControllerSetup& setup,
                                                            const ObcaRiskMpcOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) {
-    throw std::invalid_argument("controller 'obca-risk': " + error);
-  }
+  RequireValid(options, "controller 'obca-risk'");
   return MakeDecentralizedSwarmController(
       "obca-risk", MakeRiskObcaMpc(setup.vehicle, setup.world, setup.num_agents, options));
 }
@@ -128,10 +118,7 @@ std::unique_ptr<SwarmController> MakeObcaRiskMpcController(const ControllerSetup
 std::unique_ptr<DroneController> MakeObcaRiskMpcDroneController(const ControllerSetup& setup,
                                                                 const ObcaRiskMpcOptions& options,
                                                                 int agent) {
-  std::string error;
-  if (!options.IsValid(&error)) {
-    throw std::invalid_argument("controller 'obca-risk': " + error);
-  }
+  RequireValid(options, "controller 'obca-risk'");
   return MakeDecentralizedDroneController(
       "obca-risk", MakeRiskObcaMpc(setup.vehicle, setup.world, setup.num_agents, options), agent);
 }

@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/control/orca_qp_problem.h"
 
 namespace swarmpc {
@@ -11,34 +12,32 @@ namespace swarmpc {
 // --- options ------------------------------------------------------------------------------------
 
 bool OrcaMpcOptions::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& what) {
-    if (error != nullptr) *error = what;
-    return false;
-  };
   if (!tracking.IsValid(error)) return false;
   const OrcaSpec& o = orca;
   if (!(o.tau > 0) || !(o.tau_min > 0) || o.tau_min > o.tau) {
-    return fail("need 0 < tau_min <= tau");
+    return Invalid(error, "need 0 < tau_min <= tau");
   }
-  if (!(o.agent_margin >= 0) || !(o.obstacle_margin >= 0)) return fail("margins must be >= 0");
-  if (!(o.z_scale >= 1.0)) return fail("z_scale must be >= 1");
-  if (!(o.sensing_radius > 0)) return fail("sensing_radius must be > 0");
+  if (!(o.agent_margin >= 0) || !(o.obstacle_margin >= 0)) {
+    return Invalid(error, "margins must be >= 0");
+  }
+  if (!(o.z_scale >= 1.0)) return Invalid(error, "z_scale must be >= 1");
+  if (!(o.sensing_radius > 0)) return Invalid(error, "sensing_radius must be > 0");
   if (o.max_neighbors < 1 || o.max_obstacles < 0) {
-    return fail("max_neighbors must be >= 1 and max_obstacles >= 0");
+    return Invalid(error, "max_neighbors must be >= 1 and max_obstacles >= 0");
   }
   if (!(o.slack_l2 >= 0) || !(o.slack_l1 >= 0) || o.slack_l2 + o.slack_l1 <= 0) {
-    return fail("ORCA penalties must be >= 0 and not both 0");
+    return Invalid(error, "ORCA penalties must be >= 0 and not both 0");
   }
   if (!(o.right_hand_bias >= 0 && o.right_hand_bias < 0.5)) {
-    return fail("right_hand_bias must be in [0, 0.5)");
+    return Invalid(error, "right_hand_bias must be in [0, 0.5)");
   }
-  if (!(o.planner_resolution > 0)) return fail("planner_resolution must be > 0");
-  if (threads < 0) return fail("threads must be >= 0");
-  if (!(risk.alpha > 0 && risk.alpha < 1)) return fail("risk alpha must be in (0, 1)");
+  if (!(o.planner_resolution > 0)) return Invalid(error, "planner_resolution must be > 0");
+  if (threads < 0) return Invalid(error, "threads must be >= 0");
+  if (!(risk.alpha > 0 && risk.alpha < 1)) return Invalid(error, "risk alpha must be in (0, 1)");
   if (!(risk.theta >= 0) || !(risk.max_margin >= 0)) {
-    return fail("risk theta and max_margin must be >= 0");
+    return Invalid(error, "risk theta and max_margin must be >= 0");
   }
-  if (risk.samples < 1) return fail("risk samples must be >= 1");
+  if (risk.samples < 1) return Invalid(error, "risk samples must be >= 1");
   return true;
 }
 
@@ -66,9 +65,8 @@ namespace {
 std::shared_ptr<const OrcaQpProblem> MakeOrcaProblem(const VehicleParams& vehicle,
                                                      const WorldSpec& world, int num_agents,
                                                      const OrcaMpcOptions& options) {
-  std::string error;
   if (num_agents < 1) throw std::invalid_argument("orca-mpc: needs at least one agent");
-  if (!options.IsValid(&error)) throw std::invalid_argument("orca-mpc: " + error);
+  RequireValid(options, "orca-mpc");
   return std::make_shared<const OrcaQpProblem>(vehicle, world, options);
 }
 
@@ -98,10 +96,7 @@ std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const ControllerSetu
                                                             int agent) {
   OrcaMpcOptions options = drone_options;
   options.threads = 1;  // one drone per process
-  std::string error;
-  if (!options.IsValid(&error)) {
-    throw std::invalid_argument("controller 'orca-mpc': " + error);
-  }
+  RequireValid(options, "controller 'orca-mpc'");
   return MakeDecentralizedDroneController(
       "orca-mpc", std::make_unique<OrcaMpc>(setup.vehicle, setup.world, setup.num_agents, options),
       agent);
@@ -109,10 +104,7 @@ std::unique_ptr<DroneController> MakeOrcaMpcDroneController(const ControllerSetu
 
 std::unique_ptr<SwarmController> MakeOrcaMpcController(const ControllerSetup& setup,
                                                        const OrcaMpcOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) {
-    throw std::invalid_argument("controller 'orca-mpc': " + error);
-  }
+  RequireValid(options, "controller 'orca-mpc'");
   return MakeDecentralizedSwarmController(
       "orca-mpc", std::make_unique<OrcaMpc>(setup.vehicle, setup.world, setup.num_agents, options));
 }

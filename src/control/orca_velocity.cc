@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "orca_common.h"
+#include "swarmpc/common/check.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/common/thread_pool.h"
 #include "swarmpc/common/timing.h"
@@ -220,8 +221,7 @@ class OrcaVelocityDroneController final : public DroneController {
 
 std::unique_ptr<SwarmController> MakeOrcaVelocityController(const ControllerSetup& setup,
                                                             const OrcaMpcOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("controller 'orca': " + error);
+  RequireValid(options, "controller 'orca'");
   return std::make_unique<OrcaVelocityController>(setup, options);
 }
 
@@ -229,8 +229,7 @@ std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(
     const ControllerSetup& setup, const OrcaMpcOptions& drone_options, int agent) {
   OrcaMpcOptions options = drone_options;
   options.threads = 1;  // one drone per process
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("controller 'orca': " + error);
+  RequireValid(options, "controller 'orca'");
   return std::make_unique<OrcaVelocityDroneController>(setup, options, agent);
 }
 

@@ -5,6 +5,7 @@
 #include <limits>
 #include <stdexcept>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/nlp/qp_solvers.h"
 
 namespace swarmpc {
@@ -37,28 +38,23 @@ Lqr DiscreteLqr(const MatA& A, const MatB& B, const MatA& Q,
 }  // namespace
 
 bool TrackingMpcOptions::IsValid(std::string* error) const {
-  auto fail = [&](const char* what) {
-    if (error) *error = what;
-    return false;
-  };
-  if (!(dt > 0) || !std::isfinite(dt)) return fail("dt must be positive");
-  if (horizon < 1) return fail("horizon must be at least 1");
-  if (!q_diag.allFinite() || (q_diag.array() < 0).any()) return fail("Q must be >= 0");
-  if (!r_diag.allFinite() || (r_diag.array() <= 0).any()) return fail("R must be > 0");
+  if (!(dt > 0) || !std::isfinite(dt)) return Invalid(error, "dt must be positive");
+  if (horizon < 1) return Invalid(error, "horizon must be at least 1");
+  if (!q_diag.allFinite() || (q_diag.array() < 0).any()) return Invalid(error, "Q must be >= 0");
+  if (!r_diag.allFinite() || (r_diag.array() <= 0).any()) return Invalid(error, "R must be > 0");
   if ((limits.velocity.array() <= 0).any() || !(limits.angle > 0) || !(limits.rate > 0) ||
       (limits.input.array() <= 0).any()) {
-    return fail("limits must be positive");
+    return Invalid(error, "limits must be positive");
   }
   if (!(state_bound_l2 >= 0) || !(state_bound_l1 >= 0) || state_bound_l2 + state_bound_l1 <= 0) {
-    return fail("state-bound penalties must be >= 0 and not both zero");
+    return Invalid(error, "state-bound penalties must be >= 0 and not both zero");
   }
   return solver_options.IsValid(error);
 }
 
 TrackingMpc::TrackingMpc(const VehicleParams& vehicle, const TrackingMpcOptions& options)
     : vehicle_(vehicle), options_(options) {
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("tracking MPC: " + error);
+  RequireValid(options, "tracking MPC");
   solver_ = MakeQpSolver(options.solver);
   if (!solver_)
     throw std::invalid_argument("tracking MPC: unknown QP solver '" + options.solver + "'");

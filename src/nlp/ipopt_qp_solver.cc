@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/nlp/ipopt_nlp_solver.h"
 
@@ -646,13 +647,8 @@ QpSummary IpoptQpSolver::Impl::Solve(const OcpQp& qp, const QpSolverOptions& opt
     summary.message = "solution is null";
     return summary;
   }
-  std::string error;
-  if (!options.IsValid(&error)) {
-    summary.message = "invalid options: " + error;
-    return summary;
-  }
-  if (!qp.IsValid(&error)) {
-    summary.message = "invalid problem: " + error;
+  if (FailsValidation(options, "invalid options: ", &summary.message) ||
+      FailsValidation(qp, "invalid problem: ", &summary.message)) {
     return summary;
   }
 

@@ -1,14 +1,16 @@
-// The solve both OBCA NLP solvers share (ObcaIpoptSolver, RiskObcaIpoptSolver): build the
-// evaluator, start from the stored primal-dual point or the packed guess, run IpoptNlpSolver,
-// unpack, and keep the point for the next (shifted) warm start.
+// The solver both OBCA NLPs share (ObcaIpoptSolver, RiskObcaIpoptSolver): check the arguments,
+// build the evaluator, start from the stored primal-dual point or the packed guess, run
+// IpoptNlpSolver, unpack, and keep the point for the next (shifted) warm start.
 #pragma once
 
 #include <Eigen/Core>
 #include <chrono>
+#include <cstdio>
 #include <exception>
 #include <memory>
 #include <string>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/nlp/ipopt_nlp_solver.h"
 
@@ -67,28 +69,84 @@ IpoptNlpOptions ObcaIpoptNlpOptions(const Options& options,
   return io;
 }
 
-/// One solve of an OBCA NLP (the problem, options and solution types of `Evaluator`), after the
-/// caller validated them. `fits(eval, warm)`: whether the stored point fits the new layout;
-/// `violation(eval, z)`: the summary's constraint violation. Fills `summary` (all but the
-/// timing) and `solution` (when IPOPT returned a finite point); keeps the point in `warm` when
-/// solved, else forgets it.
-template <typename Evaluator, typename Problem, typename Options, typename Solution,
-          typename Summary, typename Fits, typename Violation>
-void SolveObcaNlp(IpoptNlpSolver* ipopt, ObcaWarmStart<Evaluator>* warm, const Problem& problem,
-                  const Options& options, std::chrono::steady_clock::time_point start, Fits&& fits,
-                  Violation&& violation, Solution* solution, Summary* summary) {
-  try {
+/// `BriefReport` of an OBCA summary: `label`, status, iterations (with "(warm)" when the summary
+/// has `warm_started` and it is set), objective, violation, time [ms], sizes and the message.
+template <typename Summary>
+std::string ObcaBriefReport(const char* label, const Summary& s) {
+  const char* warm = "";
+  if constexpr (requires { s.warm_started; }) warm = s.warm_started ? " (warm)" : "";
+  char buffer[320];
+  std::snprintf(buffer, sizeof(buffer),
+                "%s %s: %d iterations%s, objective %.9e, violation %.2e, %.3f ms, %d variables, "
+                "%d constraints, %d + %d nonzeros",
+                label, ToString(s.status), s.iterations, warm, s.objective, s.constraint_violation,
+                s.solve_time_s * 1e3, s.num_variables, s.num_constraints, s.jacobian_nonzeros,
+                s.hessian_nonzeros);
+  std::string report(buffer);
+  if (!s.message.empty()) report += std::string(" (") + s.message + ")";
+  return report;
+}
+
+/// The state of an OBCA NLP solver (the pimpl of ObcaIpoptSolver and RiskObcaIpoptSolver): the
+/// IPOPT driver and the warm start, and the solve both run.
+template <typename Evaluator>
+struct ObcaIpoptDriver {
+  IpoptNlpSolver ipopt;
+  ObcaWarmStart<Evaluator> warm;
+
+  /// One solve of an OBCA NLP (the problem, options, solution and summary types of `Evaluator`)
+  /// by `who` (the name in the debug log). Rejects a null `solution`, an invalid problem and
+  /// options for which `check_options(&message)` is false (the summary's message); else builds
+  /// the evaluator and runs IPOPT from the stored point when `fits(eval, warm)`, else from the
+  /// packed guess. `violation(eval, z)`: the summary's constraint violation. Writes `solution`
+  /// when IPOPT returned a finite point; keeps the point when solved, else forgets it.
+  template <typename Summary, typename Problem, typename Options, typename Solution,
+            typename CheckOptions, typename Fits, typename Violation>
+  Summary Solve(const char* who, const Problem& problem, const Options& options,
+                CheckOptions&& check_options, Fits&& fits, Violation&& violation,
+                Solution* solution) {
+    const std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+    Summary summary;
+    if (solution == nullptr) {
+      summary.message = "solution is null";
+      return summary;
+    }
+    if (FailsValidation(problem, "invalid problem: ", &summary.message) ||
+        !check_options(&summary.message)) {
+      return summary;
+    }
+    try {
+      Run(problem, options, start, fits, violation, solution, &summary);
+    } catch (const std::exception& e) {
+      summary.status = NlpStatus::kNumericalError;
+      summary.message = std::string("exception: ") + e.what();
+      warm.valid = false;
+    }
+    summary.solve_time_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!summary.ok() && LogEnabled(LogLevel::kDebug)) {
+      Log(LogLevel::kDebug, std::string(who) + ": " + summary.BriefReport());
+    }
+    return summary;
+  }
+
+ private:
+  template <typename Problem, typename Options, typename Solution, typename Summary, typename Fits,
+            typename Violation>
+  void Run(const Problem& problem, const Options& options,
+           std::chrono::steady_clock::time_point start, Fits& fits, Violation& violation,
+           Solution* solution, Summary* summary) {
     auto eval = std::make_unique<Evaluator>(problem);
     summary->num_variables = eval->num_variables();
     summary->num_constraints = eval->num_constraints();
     summary->jacobian_nonzeros = eval->jacobian_nonzeros();
     summary->hessian_nonzeros = eval->hessian_nonzeros();
-    const bool use_warm = options.warm_start && warm->valid && fits(*eval, *warm) && warm->Finite();
+    const bool use_warm = options.warm_start && warm.valid && fits(*eval, warm) && warm.Finite();
     if constexpr (requires { summary->warm_started; }) summary->warm_started = use_warm;
     IpoptNlpStart cold;
     if (!use_warm) cold.z = eval->Pack(*solution);
     const IpoptNlpResult result =
-        ipopt->Solve(*eval, use_warm ? warm->point : cold, ObcaIpoptNlpOptions(options, start));
+        ipopt.Solve(*eval, use_warm ? warm.point : cold, ObcaIpoptNlpOptions(options, start));
     summary->iterations = result.iterations;
     summary->status = result.status;
     summary->message = result.message;
@@ -96,34 +154,19 @@ void SolveObcaNlp(IpoptNlpSolver* ipopt, ObcaWarmStart<Evaluator>* warm, const P
       eval->Unpack(result.z, solution);
       summary->objective = solution->objective;
       summary->constraint_violation = violation(*eval, result.z);
-      warm->valid = summary->ok();
-      if (warm->valid) {
-        warm->point.z = result.z;
-        warm->point.z_lo_mult = result.z_lo_mult;
-        warm->point.z_hi_mult = result.z_hi_mult;
-        warm->point.y = result.y;
-        warm->eval = std::move(eval);
+      warm.valid = summary->ok();
+      if (warm.valid) {
+        warm.point.z = result.z;
+        warm.point.z_lo_mult = result.z_lo_mult;
+        warm.point.z_hi_mult = result.z_hi_mult;
+        warm.point.y = result.y;
+        warm.eval = std::move(eval);
       }
     } else {
       if (summary->ok()) summary->status = NlpStatus::kNumericalError;
-      warm->valid = false;
+      warm.valid = false;
     }
-  } catch (const std::exception& e) {
-    summary->status = NlpStatus::kNumericalError;
-    summary->message = std::string("exception: ") + e.what();
-    warm->valid = false;
   }
-}
-
-/// Wall time since `start` into `summary`, and a debug log line when the solve failed.
-template <typename Summary>
-void FinishObcaSummary(const char* who, std::chrono::steady_clock::time_point start,
-                       Summary* summary) {
-  summary->solve_time_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (!summary->ok() && LogEnabled(LogLevel::kDebug)) {
-    Log(LogLevel::kDebug, std::string(who) + ": " + summary->BriefReport());
-  }
-}
+};
 
 }  // namespace swarmpc

@@ -1,18 +1,16 @@
 #include "swarmpc/nlp/obca_nlp.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <string>
 
 #include "obca_ipopt_solve.h"
+#include "swarmpc/common/check.h"
 
 namespace swarmpc {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 bool HasFiniteBound(double lo, double hi) { return lo > -kInf || hi < kInf; }
@@ -22,41 +20,37 @@ bool HasFiniteBound(double lo, double hi) { return lo > -kInf || hi < kInf; }
 // --- problem -----------------------------------------------------------------------------------
 
 bool ObcaNlpProblem::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
-  if (agents.empty()) return fail("no agents");
+  if (agents.empty()) return Invalid(error, "no agents");
   const int n_h = agents[0].qp.horizon();
-  if (n_h < 1) return fail("horizon must be >= 1");
+  if (n_h < 1) return Invalid(error, "horizon must be >= 1");
   for (size_t i = 0; i < agents.size(); ++i) {
     const ObcaNlpAgent& a = agents[i];
     const std::string who = "agent " + std::to_string(i) + ": ";
     std::string qp_error;
-    if (!a.qp.IsValid(&qp_error)) return fail(who + qp_error);
-    if (a.qp.horizon() != n_h) return fail(who + "horizon differs");
+    if (!a.qp.IsValid(&qp_error)) return Invalid(error, who + qp_error);
+    if (a.qp.horizon() != n_h) return Invalid(error, who + "horizon differs");
     for (int k = 0; k <= n_h; ++k) {
       const OcpQpStage& st = a.qp.stages[static_cast<size_t>(k)];
-      if (st.nx() != kNx) return fail(who + "needs 12 states on every stage");
-      if (k < n_h && st.nu() != kNu) return fail(who + "needs 4 inputs on every stage");
-      if (st.ng() != 0) return fail(who + "general rows are not supported");
+      if (st.nx() != kNx) return Invalid(error, who + "needs 12 states on every stage");
+      if (k < n_h && st.nu() != kNu) return Invalid(error, who + "needs 4 inputs on every stage");
+      if (st.ng() != 0) return Invalid(error, who + "general rows are not supported");
       if (st.S.size() > 0 && st.S.cwiseAbs().maxCoeff() != 0.0) {
-        return fail(who + "S must be zero");
+        return Invalid(error, who + "S must be zero");
       }
     }
     for (size_t j = 0; j < a.avoid.size(); ++j) {
       const ObcaAvoidance& av = a.avoid[j];
       const std::string which = who + "avoidance " + std::to_string(j) + ": ";
-      if (!av.shape) return fail(which + "no shape");
+      if (!av.shape) return Invalid(error, which + "no shape");
       if (av.other_agent >= static_cast<int>(agents.size()) ||
           av.other_agent == static_cast<int>(i)) {
-        return fail(which + "other_agent out of range");
+        return Invalid(error, which + "other_agent out of range");
       }
       if (av.other_agent < 0 && av.offsets.size() != static_cast<size_t>(n_h)) {
-        return fail(which + "needs one offset per stage");
+        return Invalid(error, which + "needs one offset per stage");
       }
       if (!(av.d_min >= 0) || !(av.slack_l2 >= 0) || !(av.slack_l1 >= 0)) {
-        return fail(which + "d_min and slack weights must be >= 0");
+        return Invalid(error, which + "d_min and slack weights must be >= 0");
       }
     }
   }
@@ -599,48 +593,21 @@ void ObcaNlpEvaluator::ShiftRows(Eigen::VectorXd* y) const {
 
 // --- IPOPT --------------------------------------------------------------------------------------
 
-std::string ObcaNlpSummary::BriefReport() const {
-  char buffer[320];
-  std::snprintf(buffer, sizeof(buffer),
-                "NLP %s: %d iterations, objective %.9e, violation %.2e, %.3f ms, %d variables, "
-                "%d constraints, %d + %d nonzeros",
-                ToString(status), iterations, objective, constraint_violation, solve_time_s * 1e3,
-                num_variables, num_constraints, jacobian_nonzeros, hessian_nonzeros);
-  std::string report(buffer);
-  if (!message.empty()) report += std::string(" (") + message + ")";
-  return report;
-}
+std::string ObcaNlpSummary::BriefReport() const { return ObcaBriefReport("NLP", *this); }
 
-struct ObcaIpoptSolver::Impl {
-  IpoptNlpSolver ipopt;
-  ObcaWarmStart<ObcaNlpEvaluator> warm;
-};
+struct ObcaIpoptSolver::Impl : ObcaIpoptDriver<ObcaNlpEvaluator> {};
 
 ObcaIpoptSolver::ObcaIpoptSolver() : impl_(std::make_unique<Impl>()) {}
 
 ObcaIpoptSolver::~ObcaIpoptSolver() = default;
 
-void ObcaIpoptSolver::ShiftWarmStart() { impl_->warm.Shift(); }
-
-void ObcaIpoptSolver::ResetWarmStart() { impl_->warm.valid = false; }
-
 ObcaNlpSummary ObcaIpoptSolver::Solve(const ObcaNlpProblem& problem,
                                       const ObcaIpoptOptions& options, ObcaNlpSolution* solution) {
-  const Clock::time_point start = Clock::now();
-  ObcaNlpSummary summary;
-  std::string error;
-  if (solution == nullptr) {
-    summary.message = "solution is null";
-    return summary;
-  }
-  if (!problem.IsValid(&error)) {
-    summary.message = "invalid problem: " + error;
-    return summary;
-  }
-  if (!(options.tolerance > 0) || options.max_iterations <= 0) {
-    summary.message = "invalid options";
-    return summary;
-  }
+  auto check_options = [&options](std::string* message) {
+    if (options.tolerance > 0 && options.max_iterations > 0) return true;
+    *message = "invalid options";
+    return false;
+  };
   // The stored point fits when the sizes agree.
   auto fits = [](const ObcaNlpEvaluator& eval, const ObcaWarmStart<ObcaNlpEvaluator>& warm) {
     return warm.point.z.size() == eval.num_variables() &&
@@ -655,10 +622,12 @@ ObcaNlpSummary ObcaIpoptSolver::Solve(const ObcaNlpProblem& problem,
     for (int r = 0; r < g.size(); ++r) viol = std::max({viol, glo[r] - g[r], g[r] - ghi[r]});
     return viol;
   };
-  SolveObcaNlp(&impl_->ipopt, &impl_->warm, problem, options, start, fits, violation, solution,
-               &summary);
-  FinishObcaSummary("ObcaIpoptSolver", start, &summary);
-  return summary;
+  return impl_->Solve<ObcaNlpSummary>("ObcaIpoptSolver", problem, options, check_options, fits,
+                                      violation, solution);
 }
+
+void ObcaIpoptSolver::ShiftWarmStart() { impl_->warm.Shift(); }
+
+void ObcaIpoptSolver::ResetWarmStart() { impl_->warm.valid = false; }
 
 }  // namespace swarmpc

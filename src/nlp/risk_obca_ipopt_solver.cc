@@ -1,14 +1,13 @@
 // The risk-aware OBCA NLP's solution mapping (guess → z, z → solution, the one-stage shift of a
 // warm start) and its IPOPT solver.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include "obca_ipopt_solve.h"
+#include "swarmpc/common/check.h"
 #include "swarmpc/geometry/polytope_dual.h"
 #include "swarmpc/nlp/risk_obca_nlp.h"
 #include "swarmpc/risk/risk_measures.h"
@@ -16,7 +15,6 @@
 namespace swarmpc {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 bool IsCvarType(RiskType type) { return type == RiskType::kCvar || type == RiskType::kDrCvar; }
@@ -230,81 +228,49 @@ void RiskObcaEvaluator::ShiftRows(Eigen::VectorXd* y) const {
 // --- IPOPT --------------------------------------------------------------------------------------
 
 bool RiskObcaIpoptOptions::IsValid(std::string* error) const {
-  auto fail = [error](const char* message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
-  if (!(tolerance > 0) || !std::isfinite(tolerance)) return fail("tolerance must be > 0");
-  if (max_iterations <= 0) return fail("max_iterations must be > 0");
-  if (std::isnan(time_budget_s)) return fail("time_budget_s is NaN");
-  if (!(warm_mu_init > 0)) return fail("warm_mu_init must be > 0");
+  if (!(tolerance > 0) || !std::isfinite(tolerance)) return Invalid(error, "tolerance must be > 0");
+  if (max_iterations <= 0) return Invalid(error, "max_iterations must be > 0");
+  if (std::isnan(time_budget_s)) return Invalid(error, "time_budget_s is NaN");
+  if (!(warm_mu_init > 0)) return Invalid(error, "warm_mu_init must be > 0");
   if (!(bound_relax_factor >= 0) || !std::isfinite(bound_relax_factor)) {
-    return fail("bound_relax_factor must be finite and >= 0");
+    return Invalid(error, "bound_relax_factor must be finite and >= 0");
   }
   if (derivative_test != "none" && derivative_test != "first-order" &&
       derivative_test != "second-order") {
-    return fail("derivative_test must be none, first-order or second-order");
+    return Invalid(error, "derivative_test must be none, first-order or second-order");
   }
   if (error != nullptr) error->clear();
   return true;
 }
 
-std::string RiskObcaSummary::BriefReport() const {
-  char buffer[320];
-  std::snprintf(buffer, sizeof(buffer),
-                "risk NLP %s: %d iterations%s, objective %.9e, violation %.2e, %.3f ms, %d "
-                "variables, %d constraints, %d + %d nonzeros",
-                ToString(status), iterations, warm_started ? " (warm)" : "", objective,
-                constraint_violation, solve_time_s * 1e3, num_variables, num_constraints,
-                jacobian_nonzeros, hessian_nonzeros);
-  std::string report(buffer);
-  if (!message.empty()) report += std::string(" (") + message + ")";
-  return report;
-}
+std::string RiskObcaSummary::BriefReport() const { return ObcaBriefReport("risk NLP", *this); }
 
-struct RiskObcaIpoptSolver::Impl {
-  IpoptNlpSolver ipopt;
-  // The last solution and the evaluator it belongs to (for shifting and for checking that a
-  // new problem has the same layout).
-  ObcaWarmStart<RiskObcaEvaluator> warm;
-};
+// The evaluator of the last solution is kept for shifting and for checking that a new problem
+// has the same layout.
+struct RiskObcaIpoptSolver::Impl : ObcaIpoptDriver<RiskObcaEvaluator> {};
 
 RiskObcaIpoptSolver::RiskObcaIpoptSolver() : impl_(std::make_unique<Impl>()) {}
 
 RiskObcaIpoptSolver::~RiskObcaIpoptSolver() = default;
 
-void RiskObcaIpoptSolver::ShiftWarmStart() { impl_->warm.Shift(); }
-
-void RiskObcaIpoptSolver::ResetWarmStart() { impl_->warm.valid = false; }
-
 RiskObcaSummary RiskObcaIpoptSolver::Solve(const RiskObcaProblem& problem,
                                            const RiskObcaIpoptOptions& options,
                                            RiskObcaSolution* solution) {
-  const Clock::time_point start = Clock::now();
-  RiskObcaSummary summary;
-  std::string error;
-  if (solution == nullptr) {
-    summary.message = "solution is null";
-    return summary;
-  }
-  if (!problem.IsValid(&error)) {
-    summary.message = "invalid problem: " + error;
-    return summary;
-  }
-  if (!options.IsValid(&error)) {
-    summary.message = "invalid options: " + error;
-    return summary;
-  }
+  auto check_options = [&options](std::string* message) {
+    return !FailsValidation(options, "invalid options: ", message);
+  };
   auto fits = [](const RiskObcaEvaluator& eval, const ObcaWarmStart<RiskObcaEvaluator>& warm) {
     return warm.eval && warm.eval->layout_signature() == eval.layout_signature();
   };
   auto violation = [](const RiskObcaEvaluator& eval, const Eigen::VectorXd& z) {
     return eval.ConstraintViolation(z);
   };
-  SolveObcaNlp(&impl_->ipopt, &impl_->warm, problem, options, start, fits, violation, solution,
-               &summary);
-  FinishObcaSummary("RiskObcaIpoptSolver", start, &summary);
-  return summary;
+  return impl_->Solve<RiskObcaSummary>("RiskObcaIpoptSolver", problem, options, check_options, fits,
+                                       violation, solution);
 }
+
+void RiskObcaIpoptSolver::ShiftWarmStart() { impl_->warm.Shift(); }
+
+void RiskObcaIpoptSolver::ResetWarmStart() { impl_->warm.valid = false; }
 
 }  // namespace swarmpc

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "obca_ipopt_solve.h"
+#include "swarmpc/common/check.h"
 #include "swarmpc/risk/risk_measures.h"
 
 namespace swarmpc {
@@ -22,54 +23,56 @@ bool HasFiniteBound(double lo, double hi) { return lo > -kInf || hi < kInf; }
 // --- problem -----------------------------------------------------------------------------------
 
 bool RiskObcaProblem::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
   std::string qp_error;
-  if (!qp.IsValid(&qp_error)) return fail("qp: " + qp_error);
+  if (!qp.IsValid(&qp_error)) return Invalid(error, "qp: " + qp_error);
   const int n_h = qp.horizon();
-  if (n_h < 1) return fail("horizon must be >= 1");
+  if (n_h < 1) return Invalid(error, "horizon must be >= 1");
   const int nx = qp.stages[0].nx();
   const int nu = qp.stages[0].nu();
-  if (nx < 3) return fail("needs >= 3 states (the position first)");
-  if (nu < 1) return fail("needs >= 1 input");
+  if (nx < 3) return Invalid(error, "needs >= 3 states (the position first)");
+  if (nu < 1) return Invalid(error, "needs >= 1 input");
   for (int k = 0; k <= n_h; ++k) {
     const OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
-    if (st.nx() != nx) return fail("the state count must be the same on every stage");
-    if (k < n_h && st.nu() != nu) return fail("the input count must be the same on every stage");
-    if (st.ng() != 0) return fail("general rows are not supported");
-    if (st.S.size() > 0 && st.S.cwiseAbs().maxCoeff() != 0.0) return fail("S must be zero");
+    if (st.nx() != nx) return Invalid(error, "the state count must be the same on every stage");
+    if (k < n_h && st.nu() != nu) {
+      return Invalid(error, "the input count must be the same on every stage");
+    }
+    if (st.ng() != 0) return Invalid(error, "general rows are not supported");
+    if (st.S.size() > 0 && st.S.cwiseAbs().maxCoeff() != 0.0) {
+      return Invalid(error, "S must be zero");
+    }
   }
-  if (!(risk.alpha > 0.0 && risk.alpha < 1.0)) return fail("risk alpha must be in (0, 1)");
+  if (!(risk.alpha > 0.0 && risk.alpha < 1.0)) {
+    return Invalid(error, "risk alpha must be in (0, 1)");
+  }
   if (!(risk.theta >= 0.0) || !std::isfinite(risk.theta)) {
-    return fail("risk theta must be finite and >= 0");
+    return Invalid(error, "risk theta must be finite and >= 0");
   }
-  if (!(risk.max_margin >= 0.0)) return fail("risk max_margin must be >= 0");
+  if (!(risk.max_margin >= 0.0)) return Invalid(error, "risk max_margin must be >= 0");
   if (!(chance_epsilon > 0.0) || !std::isfinite(chance_epsilon)) {
-    return fail("chance_epsilon must be finite and > 0");
+    return Invalid(error, "chance_epsilon must be finite and > 0");
   }
   for (size_t j = 0; j < keep_outs.size(); ++j) {
     const RiskKeepOut& k = keep_outs[j];
     const std::string which = "keep-out " + std::to_string(j) + ": ";
-    if (!k.shape) return fail(which + "no shape");
+    if (!k.shape) return Invalid(error, which + "no shape");
     if (k.centers.size() != static_cast<size_t>(n_h)) {
-      return fail(which + "needs one center per stage");
+      return Invalid(error, which + "needs one center per stage");
     }
     for (const Vec3& c : k.centers) {
-      if (!c.allFinite()) return fail(which + "non-finite center");
+      if (!c.allFinite()) return Invalid(error, which + "non-finite center");
     }
     if (!k.samples.empty() && k.samples.size() != static_cast<size_t>(n_h)) {
-      return fail(which + "samples must be empty or one list per stage");
+      return Invalid(error, which + "samples must be empty or one list per stage");
     }
     for (const auto& stage : k.samples) {
       for (const Vec3& w : stage) {
-        if (!w.allFinite()) return fail(which + "non-finite sample");
+        if (!w.allFinite()) return Invalid(error, which + "non-finite sample");
       }
     }
     if (!(k.d_min >= 0) || !std::isfinite(k.d_min) || !(k.slack_l2 >= 0) || !(k.slack_l1 >= 0) ||
         !std::isfinite(k.slack_l2) || !std::isfinite(k.slack_l1)) {
-      return fail(which + "d_min and slack weights must be finite and >= 0");
+      return Invalid(error, which + "d_min and slack weights must be finite and >= 0");
     }
   }
   if (error != nullptr) error->clear();

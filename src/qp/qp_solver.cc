@@ -5,23 +5,20 @@
 #include <string>
 
 #include "../common/enum_names.h"
+#include "swarmpc/common/check.h"
 
 namespace swarmpc {
 
 bool QpSolverOptions::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
   if (!(tolerance > 0.0) || !std::isfinite(tolerance)) {
-    return fail("QpSolverOptions.tolerance must be positive and finite, got " +
-                std::to_string(tolerance));
+    return Invalid(error, "QpSolverOptions.tolerance must be positive and finite, got " +
+                              std::to_string(tolerance));
   }
   if (max_iterations <= 0) {
-    return fail("QpSolverOptions.max_iterations must be positive, got " +
-                std::to_string(max_iterations));
+    return Invalid(error, "QpSolverOptions.max_iterations must be positive, got " +
+                              std::to_string(max_iterations));
   }
-  if (std::isnan(time_budget_s)) return fail("QpSolverOptions.time_budget_s is NaN");
+  if (std::isnan(time_budget_s)) return Invalid(error, "QpSolverOptions.time_budget_s is NaN");
   if (error != nullptr) error->clear();
   return true;
 }

@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/common/thread_pool.h"
 #include "swarmpc/common/timing.h"
 #include "swarmpc/sim/disturbances.h"
@@ -16,15 +17,12 @@
 namespace swarmpc {
 
 bool MonteCarloOptions::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
   if (trials < 1 || trials > 100000) {
-    return fail("trials: " + std::to_string(trials) + " is not in 1..100000");
+    return Invalid(error, "trials: " + std::to_string(trials) + " is not in 1..100000");
   }
   if (threads < 0 || threads > 1024) {
-    return fail("threads: " + std::to_string(threads) + " is not in 0..1024 (0: one per core)");
+    return Invalid(error,
+                   "threads: " + std::to_string(threads) + " is not in 0..1024 (0: one per core)");
   }
   return true;
 }
@@ -106,8 +104,7 @@ MonteCarloSummary SummarizeTrials(const std::vector<TrialOutcome>& trials) {
 }
 
 MonteCarloResult RunMonteCarlo(const Scenario& scenario, const MonteCarloOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("RunMonteCarlo: " + error);
+  RequireValid(options, "RunMonteCarlo");
   const auto wall_start = std::chrono::steady_clock::now();
 
   MonteCarloResult result;

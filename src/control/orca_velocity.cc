@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "orca_common.h"
+#include "swarm_commands.h"
 #include "swarmpc/common/check.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/common/thread_pool.h"
@@ -205,10 +206,7 @@ class OrcaVelocityDroneController final : public DroneController {
                std::vector<Vec3>* plan_vel) override {
     const Clock::time_point start = Clock::now();
     *command = core_.Prepare(observation) ? core_.Step(agent_, observation) : core_.Hold();
-    stats->solve_times_s.assign(1, SecondsSince(start));
-    stats->solver_failures = command->fallback ? 1 : 0;
-    plan_pos->clear();
-    plan_vel->clear();
+    internal::SetDroneStepStats(*command, SecondsSince(start), stats, plan_pos, plan_vel);
     stats->wall_time_s = SecondsSince(start);
   }
 

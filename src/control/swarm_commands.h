@@ -24,6 +24,17 @@ void MoveToCommands(Result* result, std::vector<AgentCommand>* commands, Control
   stats->solver_failures = result->failures;
 }
 
+/// The stats of one drone's step that shares no plan: one solve of `solve_time_s` [s], a failure
+/// when `command` is a fallback; the plan is left empty.
+inline void SetDroneStepStats(const AgentCommand& command, double solve_time_s,
+                              ControlStepStats* stats, std::vector<Vec3>* plan_pos,
+                              std::vector<Vec3>* plan_vel) {
+  stats->solve_times_s.assign(1, solve_time_s);
+  stats->solver_failures = command.fallback ? 1 : 0;
+  plan_pos->clear();
+  plan_vel->clear();
+}
+
 /// The measured states and goals of `observation`'s first n drones; a drone missing from it is
 /// non-finite (so the MPC takes its documented fallback rather than invent a state).
 inline void MeasuredAndGoals(const SwarmObservation& observation, size_t n,

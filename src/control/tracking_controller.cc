@@ -3,6 +3,7 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "swarm_commands.h"
 #include "swarmpc/common/timing.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/control/tracking_mpc.h"
@@ -57,10 +58,7 @@ class TrackingDroneController final : public DroneController {
     command->wrench = r.wrench;
     command->fallback = r.fallback;
     command->predicted_positions = std::move(r.predicted_positions);
-    stats->solve_times_s.assign(1, r.summary.solve_time_s);
-    stats->solver_failures = r.fallback ? 1 : 0;
-    plan_pos->clear();
-    plan_vel->clear();
+    internal::SetDroneStepStats(*command, r.summary.solve_time_s, stats, plan_pos, plan_vel);
     stats->wall_time_s = SecondsSince(start);
   }
 

@@ -216,23 +216,23 @@ std::optional<Clock::time_point> Deadline(const IpoptNlpOptions& options, Clock:
 
 }  // namespace
 
-Eigen::MatrixXd DenseJacobian(const SparseNlp& nlp, const Eigen::VectorXd& z) {
-  const std::vector<int>& rows = nlp.jacobian_rows();
-  const std::vector<int>& cols = nlp.jacobian_cols();
+Eigen::MatrixXd SparseNlp::DenseJacobian(const Eigen::VectorXd& z) const {
+  const std::vector<int>& rows = jacobian_rows();
+  const std::vector<int>& cols = jacobian_cols();
   std::vector<double> v(rows.size());
-  nlp.EvalJacobian(z.data(), v.data());
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(nlp.num_constraints(), nlp.num_variables());
+  EvalJacobian(z.data(), v.data());
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(num_constraints(), num_variables());
   for (size_t e = 0; e < v.size(); ++e) J(rows[e], cols[e]) += v[e];
   return J;
 }
 
-Eigen::MatrixXd DenseHessian(const SparseNlp& nlp, const Eigen::VectorXd& z, double sigma,
-                             const Eigen::VectorXd& y) {
-  const std::vector<int>& rows = nlp.hessian_rows();
-  const std::vector<int>& cols = nlp.hessian_cols();
+Eigen::MatrixXd SparseNlp::DenseHessian(const Eigen::VectorXd& z, double sigma,
+                                        const Eigen::VectorXd& y) const {
+  const std::vector<int>& rows = hessian_rows();
+  const std::vector<int>& cols = hessian_cols();
   std::vector<double> v(rows.size());
-  nlp.EvalHessian(z.data(), sigma, y.data(), v.data());
-  const int n = nlp.num_variables();
+  EvalHessian(z.data(), sigma, y.data(), v.data());
+  const int n = num_variables();
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
   for (size_t e = 0; e < v.size(); ++e) {
     H(rows[e], cols[e]) += v[e];

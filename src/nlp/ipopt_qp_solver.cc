@@ -541,6 +541,13 @@ void ExtractSolution(const OcpQp& qp, const Layout& lay, const IpoptNlpStart& st
   auto z_at = [&z](int i) { return z.size() == 0 ? 0.0 : z[i]; };
   auto bound_mult = [result](int var) { return result->z_hi_mult[var] - result->z_lo_mult[var]; };
   auto row_mult = [result](int row) { return row < 0 ? 0.0 : result->y[row]; };
+  // A soft row of value v in [lo, hi]: IPOPT's own slack (the KKT point it converged to) when it
+  // has slack variable `sv`, else the optimal one for v; the multiplier of its two rows.
+  auto soft_row = [&](double v, double lo, double hi, int sv, int up_row, int lo_row, double* slack,
+                      double* lam) {
+    *slack = sv >= 0 && from_result ? z_at(sv) : std::max({0.0, lo - v, v - hi});
+    if (duals) *lam = row_mult(up_row) + row_mult(lo_row);
+  };
   sol->x[0] = qp.x0;
   for (int k = 1; k <= n_h; ++k) {
     const size_t ks = static_cast<size_t>(k);
@@ -566,12 +573,8 @@ void ExtractSolution(const OcpQp& qp, const Layout& lay, const IpoptNlpStart& st
       sol->lam_x[ks][i] = 0.0;
       if (k == 0) continue;
       if (st.StateBoundSoft(i)) {
-        // IPOPT's own slack (the KKT point it converged to), else the optimal one for x.
-        const int sv = lay.sx_var[ks][is];
-        sol->slack_x[ks][i] = sv >= 0 && from_result
-                                  ? z_at(sv)
-                                  : std::max({0.0, st.x_lo[i] - xk[i], xk[i] - st.x_hi[i]});
-        if (duals) sol->lam_x[ks][i] = row_mult(lay.sx_up[ks][is]) + row_mult(lay.sx_lo[ks][is]);
+        soft_row(xk[i], st.x_lo[i], st.x_hi[i], lay.sx_var[ks][is], lay.sx_up[ks][is],
+                 lay.sx_lo[ks][is], &sol->slack_x[ks][i], &sol->lam_x[ks][i]);
       } else if (duals) {
         sol->lam_x[ks][i] = bound_mult(lay.x_off[ks] + i);
       }
@@ -584,11 +587,8 @@ void ExtractSolution(const OcpQp& qp, const Layout& lay, const IpoptNlpStart& st
       sol->slack_g[ks][i] = 0.0;
       sol->lam_g[ks][i] = 0.0;
       if (st.GeneralSoft(i)) {
-        const int sv = lay.sg_var[ks][is];
-        sol->slack_g[ks][i] = sv >= 0 && from_result
-                                  ? z_at(sv)
-                                  : std::max({0.0, st.d_lo[i] - g[i], g[i] - st.d_hi[i]});
-        if (duals) sol->lam_g[ks][i] = row_mult(lay.sg_up[ks][is]) + row_mult(lay.sg_lo[ks][is]);
+        soft_row(g[i], st.d_lo[i], st.d_hi[i], lay.sg_var[ks][is], lay.sg_up[ks][is],
+                 lay.sg_lo[ks][is], &sol->slack_g[ks][i], &sol->lam_g[ks][i]);
       } else if (duals) {
         sol->lam_g[ks][i] = row_mult(lay.g_row[ks][is]);
       }

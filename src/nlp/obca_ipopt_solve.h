@@ -1,18 +1,23 @@
-// The solver both OBCA NLPs share (ObcaIpoptSolver, RiskObcaIpoptSolver): check the arguments,
-// build the evaluator, start from the stored primal-dual point or the packed guess, run
+// What both OBCA NLPs share (ObcaNlpEvaluator / ObcaIpoptSolver, RiskObcaEvaluator /
+// RiskObcaIpoptSolver): the block layout and bounds of the evaluators, and the solver: check the
+// arguments, build the evaluator, start from the stored primal-dual point or the packed guess, run
 // IpoptNlpSolver, unpack, and keep the point for the next (shifted) warm start.
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <limits>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "swarmpc/common/check.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/nlp/ipopt_nlp_solver.h"
+#include "swarmpc/qp/ocp_qp.h"
 
 namespace swarmpc {
 
@@ -44,6 +49,97 @@ void CopyEvaluatorBounds(const Evaluator& eval, double* z_lo, double* z_hi, doub
   Eigen::Map<Eigen::VectorXd>(z_hi, zu.size()) = zu;
   Eigen::Map<Eigen::VectorXd>(g_lo, gl.size()) = gl;
   Eigen::Map<Eigen::VectorXd>(g_hi, gu.size()) = gu;
+}
+
+/// The variables of one stage's block from index `*n` on: the states (`x`, nx), the inputs
+/// (`u`, nu) and a slack per soft state bounded on at least one side (`sx_state`, `sx_var`).
+template <class Block>
+void AddStageVariables(const OcpQpStage& st, int nx, int nu, Block* b, int* n) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  b->var = *n;
+  b->x = *n;
+  *n += nx;
+  b->u = *n;
+  *n += nu;
+  for (int s = 0; s < nx; ++s) {
+    if (!st.StateBoundSoft(s) || !(st.x_lo[s] > -kInf || st.x_hi[s] < kInf)) continue;
+    b->sx_state.push_back(s);
+    b->sx_var.push_back((*n)++);
+  }
+}
+
+/// The rows of one stage's block from row `*m` on: the dynamics (nx), then per soft state slack
+/// its upper and lower row (`sx_up`, `sx_lo`; −1 for an infinite side).
+template <class Block>
+void AddStageRows(const OcpQpStage& st, int nx, Block* b, int* m) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  b->row = *m;
+  *m += nx;
+  for (int s : b->sx_state) {
+    b->sx_up.push_back(st.x_hi[s] < kInf ? (*m)++ : -1);
+    b->sx_lo.push_back(st.x_lo[s] > -kInf ? (*m)++ : -1);
+  }
+}
+
+/// The Jacobian entries of one stage's dynamics rows (A x_{l−1} + B u_{l−1} + c − x_l; `xp`:
+/// the first variable of x_{l−1}, −1 at l = 1 where x_0 is data) and of its soft state rows
+/// (x ∓ slack), to put(row, col, value).
+template <class Block, class Put>
+void VisitStageJacobian(const OcpQpStage& prev, const Block& b, int xp, int nx, int nu, Put& put) {
+  for (int r = 0; r < nx; ++r) {
+    const int row = b.row + r;
+    if (xp >= 0) {
+      for (int j = 0; j < nx; ++j) {
+        if (prev.A(r, j) != 0.0) put(row, xp + j, prev.A(r, j));
+      }
+    }
+    for (int j = 0; j < nu; ++j) {
+      if (prev.B(r, j) != 0.0) put(row, b.u + j, prev.B(r, j));
+    }
+    put(row, b.x + r, -1.0);
+  }
+  for (size_t s = 0; s < b.sx_state.size(); ++s) {
+    if (b.sx_up[s] >= 0) {
+      put(b.sx_up[s], b.x + b.sx_state[s], 1.0);
+      put(b.sx_up[s], b.sx_var[s], -1.0);
+    }
+    if (b.sx_lo[s] >= 0) {
+      put(b.sx_lo[s], b.x + b.sx_state[s], 1.0);
+      put(b.sx_lo[s], b.sx_var[s], 1.0);
+    }
+  }
+}
+
+/// A `put(row, col, value)` of a Jacobian visitor that records the sparsity: (row, col) into
+/// `rows`, `cols`.
+inline auto RecordSparsity(std::vector<int>* rows, std::vector<int>* cols) {
+  return [rows, cols](int r, int c, double) {
+    rows->push_back(r);
+    cols->push_back(c);
+  };
+}
+
+/// The same for a Hessian visitor: the entry's place in the lower triangle (row ≥ col).
+inline auto RecordLowerSparsity(std::vector<int>* rows, std::vector<int>* cols) {
+  return [rows, cols](int r, int c, double) {
+    rows->push_back(std::max(r, c));
+    cols->push_back(std::min(r, c));
+  };
+}
+
+/// A `put(row, col, value)` that writes the values one after the other from `values` on.
+inline auto WriteValues(double* values) {
+  return [values](int, int, double v) mutable { *values++ = v; };
+}
+
+/// Bounds of `n` variables and `m` rows, all unbounded (−inf, +inf).
+inline void SetUnbounded(int n, int m, Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi,
+                         Eigen::VectorXd* g_lo, Eigen::VectorXd* g_hi) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  z_lo->setConstant(n, -kInf);
+  z_hi->setConstant(n, kInf);
+  g_lo->setConstant(m, -kInf);
+  g_hi->setConstant(m, kInf);
 }
 
 /// IPOPT options of an OBCA solve from the solver's options (`tolerance`, `max_iterations`,

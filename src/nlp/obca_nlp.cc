@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <string>
+#include <vector>
 
 #include "obca_ipopt_solve.h"
 #include "swarmpc/common/check.h"
@@ -11,9 +11,18 @@
 namespace swarmpc {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
-bool HasFiniteBound(double lo, double hi) { return lo > -kInf || hi < kInf; }
+/// The warm-start shift along each agent's horizon: every block's segment of `v` (first index
+/// `start`, size `count`) takes the next block's; the last is kept.
+template <class Block>
+void ShiftBlocks(const std::vector<std::vector<Block>>& blocks, int Block::*start,
+                 int Block::*count, Eigen::VectorXd* v) {
+  for (const std::vector<Block>& agent : blocks) {
+    for (size_t k = 0; k + 1 < agent.size(); ++k) {
+      v->segment(agent[k].*start, agent[k].*count) =
+          v->segment(agent[k + 1].*start, agent[k + 1].*count).eval();
+    }
+  }
+}
 
 }  // namespace
 
@@ -77,27 +86,13 @@ void ObcaNlpEvaluator::BuildStructure() {
     for (int l = 1; l <= horizon_; ++l) {
       Block& b = blocks[static_cast<size_t>(l - 1)];
       const OcpQpStage& st = agent.qp.stages[static_cast<size_t>(l)];
-      b.var = n_;
-      b.row = m_;
-      b.x = n_;
-      n_ += kNx;
-      b.u = n_;
-      n_ += kNu;
-      for (int s = 0; s < kNx; ++s) {
-        if (!st.StateBoundSoft(s) || !HasFiniteBound(st.x_lo[s], st.x_hi[s])) continue;
-        b.sx_state.push_back(s);
-        b.sx_var.push_back(n_++);
-      }
+      AddStageVariables(st, kNx, kNu, &b, &n_);
       for (const ObcaAvoidance& av : agent.avoid) {
         b.lam.push_back(n_);
         n_ += av.shape->num_halfspaces();
         b.slack.push_back(av.soft() ? n_++ : -1);
       }
-      m_ += kNx;  // dynamics
-      for (int s : b.sx_state) {
-        b.sx_up.push_back(st.x_hi[s] < kInf ? m_++ : -1);
-        b.sx_lo.push_back(st.x_lo[s] > -kInf ? m_++ : -1);
-      }
+      AddStageRows(st, kNx, &b, &m_);
       for (size_t a = 0; a < agent.avoid.size(); ++a) {
         b.dist_row.push_back(m_++);
         b.norm_row.push_back(m_++);
@@ -111,327 +106,209 @@ void ObcaNlpEvaluator::BuildStructure() {
     }
   }
 
-  // Jacobian structure (same loops as JacobianValues).
   jac_row_.clear();
   jac_col_.clear();
   hess_row_.clear();
   hess_col_.clear();
-  auto jac = [this](int r, int c) {
-    jac_row_.push_back(r);
-    jac_col_.push_back(c);
-  };
-  auto hess = [this](int r, int c) {
-    hess_row_.push_back(std::max(r, c));
-    hess_col_.push_back(std::min(r, c));
-  };
-  for (int i = 0; i < na; ++i) {
-    const ObcaNlpAgent& agent = problem_.agents[static_cast<size_t>(i)];
-    for (int l = 1; l <= horizon_; ++l) {
-      const Block& b = block(i, l);
-      const OcpQpStage& prev = agent.qp.stages[static_cast<size_t>(l - 1)];
-      const OcpQpStage& st = agent.qp.stages[static_cast<size_t>(l)];
-      for (int r = 0; r < kNx; ++r) {
-        const int row = b.row + r;
-        if (l > 1) {
-          const int xp = block(i, l - 1).x;
-          for (int j = 0; j < kNx; ++j) {
-            if (prev.A(r, j) != 0.0) jac(row, xp + j);
-          }
-        }
-        for (int j = 0; j < kNu; ++j) {
-          if (prev.B(r, j) != 0.0) jac(row, b.u + j);
-        }
-        jac(row, b.x + r);
-      }
-      for (size_t s = 0; s < b.sx_state.size(); ++s) {
-        if (b.sx_up[s] >= 0) {
-          jac(b.sx_up[s], b.x + b.sx_state[s]);
-          jac(b.sx_up[s], b.sx_var[s]);
-        }
-        if (b.sx_lo[s] >= 0) {
-          jac(b.sx_lo[s], b.x + b.sx_state[s]);
-          jac(b.sx_lo[s], b.sx_var[s]);
-        }
-      }
-      for (size_t a = 0; a < agent.avoid.size(); ++a) {
-        const ObcaAvoidance& av = agent.avoid[a];
-        const int nf = av.shape->num_halfspaces();
-        for (int d = 0; d < 3; ++d) jac(b.dist_row[a], b.x + d);
-        for (int k = 0; k < nf; ++k) jac(b.dist_row[a], b.lam[a] + k);
-        if (b.slack[a] >= 0) jac(b.dist_row[a], b.slack[a]);
-        if (av.other_agent >= 0) {
-          const int xo = block(av.other_agent, l).x;
-          for (int d = 0; d < 3; ++d) jac(b.dist_row[a], xo + d);
-        }
-        for (int k = 0; k < nf; ++k) jac(b.norm_row[a], b.lam[a] + k);
-      }
+  const Eigen::VectorXd zero_n = Eigen::VectorXd::Zero(n_);
+  const Eigen::VectorXd zero_m = Eigen::VectorXd::Zero(m_);
+  VisitJacobian(zero_n, RecordSparsity(&jac_row_, &jac_col_));
+  VisitHessian(0.0, zero_m, RecordLowerSparsity(&hess_row_, &hess_col_));
+}
 
-      // Hessian structure (lower triangle).
-      for (int c = 0; c < kNx; ++c) {
-        for (int r = c; r < kNx; ++r) {
-          if (st.Q(r, c) != 0.0 || st.Q(c, r) != 0.0) hess(b.x + r, b.x + c);
-        }
-      }
-      for (int c = 0; c < kNu; ++c) {
-        for (int r = c; r < kNu; ++r) {
-          if (prev.R(r, c) != 0.0 || prev.R(c, r) != 0.0) hess(b.u + r, b.u + c);
-        }
-      }
-      for (size_t s = 0; s < b.sx_state.size(); ++s) {
-        if (st.x_soft_l2[b.sx_state[s]] > 0) hess(b.sx_var[s], b.sx_var[s]);
-      }
-      for (size_t a = 0; a < agent.avoid.size(); ++a) {
-        const ObcaAvoidance& av = agent.avoid[a];
-        const int nf = av.shape->num_halfspaces();
-        if (b.slack[a] >= 0 && av.slack_l2 > 0) hess(b.slack[a], b.slack[a]);
-        for (int k = 0; k < nf; ++k) {
-          for (int d = 0; d < 3; ++d) hess(b.lam[a] + k, b.x + d);
-        }
-        if (av.other_agent >= 0) {
-          const int xo = block(av.other_agent, l).x;
-          for (int k = 0; k < nf; ++k) {
-            for (int d = 0; d < 3; ++d) hess(b.lam[a] + k, xo + d);
-          }
-        }
-        for (int c = 0; c < nf; ++c) {
-          for (int r = c; r < nf; ++r) hess(b.lam[a] + r, b.lam[a] + c);
-        }
-      }
+template <typename Fn>
+void ObcaNlpEvaluator::ForEachStage(Fn&& fn) const {
+  for (size_t i = 0; i < problem_.agents.size(); ++i) {
+    const ObcaNlpAgent& agent = problem_.agents[i];
+    for (int l = 1; l <= horizon_; ++l) {
+      fn(static_cast<int>(i), l, agent, block(static_cast<int>(i), l),
+         agent.qp.stages[static_cast<size_t>(l - 1)], agent.qp.stages[static_cast<size_t>(l)]);
     }
   }
 }
 
-double ObcaNlpEvaluator::Objective(const Eigen::VectorXd& z) const {
-  double f = 0.0;
-  for (size_t i = 0; i < problem_.agents.size(); ++i) {
-    const ObcaNlpAgent& agent = problem_.agents[i];
-    for (int l = 1; l <= horizon_; ++l) {
-      const Block& b = block(static_cast<int>(i), l);
-      const OcpQpStage& prev = agent.qp.stages[static_cast<size_t>(l - 1)];
-      const OcpQpStage& st = agent.qp.stages[static_cast<size_t>(l)];
-      const auto x = z.segment<kNx>(b.x);
-      const auto u = z.segment<kNu>(b.u);
-      f += 0.5 * x.dot(st.Q * x) + st.q.dot(x) + 0.5 * u.dot(prev.R * u) + prev.r.dot(u);
-      for (size_t s = 0; s < b.sx_state.size(); ++s) {
-        const double sv = z[b.sx_var[s]];
-        f += 0.5 * st.x_soft_l2[b.sx_state[s]] * sv * sv + st.x_soft_l1[b.sx_state[s]] * sv;
+Vec3 ObcaNlpEvaluator::Center(const ObcaAvoidance& av, int l, const Eigen::VectorXd& z) const {
+  return av.other_agent >= 0 ? Vec3(z.segment<3>(block(av.other_agent, l).x))
+                             : av.offsets[static_cast<size_t>(l - 1)];
+}
+
+template <typename Put>
+void ObcaNlpEvaluator::VisitJacobian(const Eigen::VectorXd& z, Put&& put) const {
+  ForEachStage([&](int i, int l, const ObcaNlpAgent& agent, const Block& b, const OcpQpStage& prev,
+                   const OcpQpStage&) {
+    VisitStageJacobian(prev, b, l > 1 ? block(i, l - 1).x : -1, kNx, kNu, put);
+    const Vec3 p = z.segment<3>(b.x);
+    for (size_t a = 0; a < agent.avoid.size(); ++a) {
+      const ObcaAvoidance& av = agent.avoid[a];
+      const Eigen::MatrixX3d& G = av.shape->A();
+      const int nf = av.shape->num_halfspaces();
+      const Eigen::VectorXd lam = z.segment(b.lam[a], nf);
+      const Vec3 gt_lam = G.transpose() * lam;
+      const Vec3 c = Center(av, l, z);
+      const Eigen::VectorXd resid = G * (p - c) - av.shape->b();
+      for (int d = 0; d < 3; ++d) put(b.dist_row[a], b.x + d, gt_lam[d]);
+      for (int k = 0; k < nf; ++k) put(b.dist_row[a], b.lam[a] + k, resid[k]);
+      if (b.slack[a] >= 0) put(b.dist_row[a], b.slack[a], 1.0);
+      if (av.other_agent >= 0) {
+        const int xo = block(av.other_agent, l).x;
+        for (int d = 0; d < 3; ++d) put(b.dist_row[a], xo + d, -gt_lam[d]);
       }
-      for (size_t a = 0; a < agent.avoid.size(); ++a) {
-        if (b.slack[a] < 0) continue;
-        const double sv = z[b.slack[a]];
-        f += 0.5 * agent.avoid[a].slack_l2 * sv * sv + agent.avoid[a].slack_l1 * sv;
+      const Eigen::VectorXd ggl = 2.0 * (G * gt_lam);
+      for (int k = 0; k < nf; ++k) put(b.norm_row[a], b.lam[a] + k, ggl[k]);
+    }
+  });
+}
+
+template <typename Put>
+void ObcaNlpEvaluator::VisitHessian(double sigma, const Eigen::VectorXd& y, Put&& put) const {
+  ForEachStage([&](int, int l, const ObcaNlpAgent& agent, const Block& b, const OcpQpStage& prev,
+                   const OcpQpStage& st) {
+    for (int c = 0; c < kNx; ++c) {
+      for (int r = c; r < kNx; ++r) {
+        if (st.Q(r, c) != 0.0 || st.Q(c, r) != 0.0) {
+          put(b.x + r, b.x + c, sigma * 0.5 * (st.Q(r, c) + st.Q(c, r)));
+        }
       }
     }
-  }
+    for (int c = 0; c < kNu; ++c) {
+      for (int r = c; r < kNu; ++r) {
+        if (prev.R(r, c) != 0.0 || prev.R(c, r) != 0.0) {
+          put(b.u + r, b.u + c, sigma * 0.5 * (prev.R(r, c) + prev.R(c, r)));
+        }
+      }
+    }
+    for (size_t s = 0; s < b.sx_state.size(); ++s) {
+      const double w = st.x_soft_l2[b.sx_state[s]];
+      if (w > 0) put(b.sx_var[s], b.sx_var[s], sigma * w);
+    }
+    for (size_t a = 0; a < agent.avoid.size(); ++a) {
+      const ObcaAvoidance& av = agent.avoid[a];
+      const Eigen::MatrixX3d& G = av.shape->A();
+      const int nf = av.shape->num_halfspaces();
+      const double yd = y[b.dist_row[a]];
+      const double yn = y[b.norm_row[a]];
+      if (b.slack[a] >= 0 && av.slack_l2 > 0) put(b.slack[a], b.slack[a], sigma * av.slack_l2);
+      for (int k = 0; k < nf; ++k) {
+        for (int d = 0; d < 3; ++d) put(b.lam[a] + k, b.x + d, yd * G(k, d));
+      }
+      if (av.other_agent >= 0) {
+        const int xo = block(av.other_agent, l).x;
+        for (int k = 0; k < nf; ++k) {
+          for (int d = 0; d < 3; ++d) put(b.lam[a] + k, xo + d, -yd * G(k, d));
+        }
+      }
+      for (int c = 0; c < nf; ++c) {
+        for (int r = c; r < nf; ++r) {
+          put(b.lam[a] + r, b.lam[a] + c, 2.0 * yn * G.row(r).dot(G.row(c)));
+        }
+      }
+    }
+  });
+}
+
+double ObcaNlpEvaluator::Objective(const Eigen::VectorXd& z) const {
+  double f = 0.0;
+  ForEachStage([&](int, int, const ObcaNlpAgent& agent, const Block& b, const OcpQpStage& prev,
+                   const OcpQpStage& st) {
+    const auto x = z.segment<kNx>(b.x);
+    const auto u = z.segment<kNu>(b.u);
+    f += 0.5 * x.dot(st.Q * x) + st.q.dot(x) + 0.5 * u.dot(prev.R * u) + prev.r.dot(u);
+    for (size_t s = 0; s < b.sx_state.size(); ++s) {
+      const double sv = z[b.sx_var[s]];
+      f += 0.5 * st.x_soft_l2[b.sx_state[s]] * sv * sv + st.x_soft_l1[b.sx_state[s]] * sv;
+    }
+    for (size_t a = 0; a < agent.avoid.size(); ++a) {
+      if (b.slack[a] < 0) continue;
+      const double sv = z[b.slack[a]];
+      f += 0.5 * agent.avoid[a].slack_l2 * sv * sv + agent.avoid[a].slack_l1 * sv;
+    }
+  });
   return f;
 }
 
 Eigen::VectorXd ObcaNlpEvaluator::Gradient(const Eigen::VectorXd& z) const {
   Eigen::VectorXd g = Eigen::VectorXd::Zero(n_);
-  for (size_t i = 0; i < problem_.agents.size(); ++i) {
-    const ObcaNlpAgent& agent = problem_.agents[i];
-    for (int l = 1; l <= horizon_; ++l) {
-      const Block& b = block(static_cast<int>(i), l);
-      const OcpQpStage& prev = agent.qp.stages[static_cast<size_t>(l - 1)];
-      const OcpQpStage& st = agent.qp.stages[static_cast<size_t>(l)];
-      g.segment<kNx>(b.x) = 0.5 * (st.Q + st.Q.transpose()) * z.segment<kNx>(b.x) + st.q;
-      g.segment<kNu>(b.u) = 0.5 * (prev.R + prev.R.transpose()) * z.segment<kNu>(b.u) + prev.r;
-      for (size_t s = 0; s < b.sx_state.size(); ++s) {
-        g[b.sx_var[s]] = st.x_soft_l2[b.sx_state[s]] * z[b.sx_var[s]] + st.x_soft_l1[b.sx_state[s]];
-      }
-      for (size_t a = 0; a < agent.avoid.size(); ++a) {
-        if (b.slack[a] < 0) continue;
-        g[b.slack[a]] = agent.avoid[a].slack_l2 * z[b.slack[a]] + agent.avoid[a].slack_l1;
-      }
+  ForEachStage([&](int, int, const ObcaNlpAgent& agent, const Block& b, const OcpQpStage& prev,
+                   const OcpQpStage& st) {
+    g.segment<kNx>(b.x) = 0.5 * (st.Q + st.Q.transpose()) * z.segment<kNx>(b.x) + st.q;
+    g.segment<kNu>(b.u) = 0.5 * (prev.R + prev.R.transpose()) * z.segment<kNu>(b.u) + prev.r;
+    for (size_t s = 0; s < b.sx_state.size(); ++s) {
+      g[b.sx_var[s]] = st.x_soft_l2[b.sx_state[s]] * z[b.sx_var[s]] + st.x_soft_l1[b.sx_state[s]];
     }
-  }
+    for (size_t a = 0; a < agent.avoid.size(); ++a) {
+      if (b.slack[a] < 0) continue;
+      g[b.slack[a]] = agent.avoid[a].slack_l2 * z[b.slack[a]] + agent.avoid[a].slack_l1;
+    }
+  });
   return g;
 }
 
 Eigen::VectorXd ObcaNlpEvaluator::Constraints(const Eigen::VectorXd& z) const {
   Eigen::VectorXd g = Eigen::VectorXd::Zero(m_);
-  for (size_t i = 0; i < problem_.agents.size(); ++i) {
-    const ObcaNlpAgent& agent = problem_.agents[i];
-    for (int l = 1; l <= horizon_; ++l) {
-      const Block& b = block(static_cast<int>(i), l);
-      const OcpQpStage& prev = agent.qp.stages[static_cast<size_t>(l - 1)];
-      const Eigen::Matrix<double, kNx, 1> xp =
-          l == 1
-              ? Eigen::Matrix<double, kNx, 1>(agent.qp.x0)
-              : Eigen::Matrix<double, kNx, 1>(z.segment<kNx>(block(static_cast<int>(i), l - 1).x));
-      g.segment<kNx>(b.row) =
-          prev.A * xp + prev.B * z.segment<kNu>(b.u) + prev.c - z.segment<kNx>(b.x);
-      for (size_t s = 0; s < b.sx_state.size(); ++s) {
-        const double xs = z[b.x + b.sx_state[s]];
-        const double sv = z[b.sx_var[s]];
-        if (b.sx_up[s] >= 0) g[b.sx_up[s]] = xs - sv;
-        if (b.sx_lo[s] >= 0) g[b.sx_lo[s]] = xs + sv;
-      }
-      const Vec3 p = z.segment<3>(b.x);
-      for (size_t a = 0; a < agent.avoid.size(); ++a) {
-        const ObcaAvoidance& av = agent.avoid[a];
-        const Eigen::MatrixX3d& G = av.shape->A();
-        const Eigen::VectorXd& h = av.shape->b();
-        const int nf = av.shape->num_halfspaces();
-        const Vec3 c = av.other_agent >= 0 ? Vec3(z.segment<3>(block(av.other_agent, l).x))
-                                           : av.offsets[static_cast<size_t>(l - 1)];
-        const auto lam = z.segment(b.lam[a], nf);
-        double v = (G * (p - c) - h).dot(lam);
-        if (b.slack[a] >= 0) v += z[b.slack[a]];
-        g[b.dist_row[a]] = v;
-        g[b.norm_row[a]] = (G.transpose() * lam).squaredNorm();
-      }
+  ForEachStage([&](int i, int l, const ObcaNlpAgent& agent, const Block& b, const OcpQpStage& prev,
+                   const OcpQpStage&) {
+    const Eigen::Matrix<double, kNx, 1> xp =
+        l == 1 ? Eigen::Matrix<double, kNx, 1>(agent.qp.x0)
+               : Eigen::Matrix<double, kNx, 1>(z.segment<kNx>(block(i, l - 1).x));
+    g.segment<kNx>(b.row) =
+        prev.A * xp + prev.B * z.segment<kNu>(b.u) + prev.c - z.segment<kNx>(b.x);
+    for (size_t s = 0; s < b.sx_state.size(); ++s) {
+      const double xs = z[b.x + b.sx_state[s]];
+      const double sv = z[b.sx_var[s]];
+      if (b.sx_up[s] >= 0) g[b.sx_up[s]] = xs - sv;
+      if (b.sx_lo[s] >= 0) g[b.sx_lo[s]] = xs + sv;
     }
-  }
+    const Vec3 p = z.segment<3>(b.x);
+    for (size_t a = 0; a < agent.avoid.size(); ++a) {
+      const ObcaAvoidance& av = agent.avoid[a];
+      const auto lam = z.segment(b.lam[a], av.shape->num_halfspaces());
+      const Vec3 c = Center(av, l, z);
+      double v = (av.shape->A() * (p - c) - av.shape->b()).dot(lam);
+      if (b.slack[a] >= 0) v += z[b.slack[a]];
+      g[b.dist_row[a]] = v;
+      g[b.norm_row[a]] = (av.shape->A().transpose() * lam).squaredNorm();
+    }
+  });
   return g;
 }
 
 void ObcaNlpEvaluator::JacobianValues(const Eigen::VectorXd& z, double* values) const {
-  size_t e = 0;
-  auto put = [&](double v) { values[e++] = v; };
-  for (size_t i = 0; i < problem_.agents.size(); ++i) {
-    const ObcaNlpAgent& agent = problem_.agents[i];
-    for (int l = 1; l <= horizon_; ++l) {
-      const Block& b = block(static_cast<int>(i), l);
-      const OcpQpStage& prev = agent.qp.stages[static_cast<size_t>(l - 1)];
-      for (int r = 0; r < kNx; ++r) {
-        if (l > 1) {
-          for (int j = 0; j < kNx; ++j) {
-            if (prev.A(r, j) != 0.0) put(prev.A(r, j));
-          }
-        }
-        for (int j = 0; j < kNu; ++j) {
-          if (prev.B(r, j) != 0.0) put(prev.B(r, j));
-        }
-        put(-1.0);
-      }
-      for (size_t s = 0; s < b.sx_state.size(); ++s) {
-        if (b.sx_up[s] >= 0) {
-          put(1.0);
-          put(-1.0);
-        }
-        if (b.sx_lo[s] >= 0) {
-          put(1.0);
-          put(1.0);
-        }
-      }
-      const Vec3 p = z.segment<3>(b.x);
-      for (size_t a = 0; a < agent.avoid.size(); ++a) {
-        const ObcaAvoidance& av = agent.avoid[a];
-        const Eigen::MatrixX3d& G = av.shape->A();
-        const Eigen::VectorXd& h = av.shape->b();
-        const int nf = av.shape->num_halfspaces();
-        const Vec3 c = av.other_agent >= 0 ? Vec3(z.segment<3>(block(av.other_agent, l).x))
-                                           : av.offsets[static_cast<size_t>(l - 1)];
-        const Eigen::VectorXd lam = z.segment(b.lam[a], nf);
-        const Vec3 gt_lam = G.transpose() * lam;
-        const Eigen::VectorXd resid = G * (p - c) - h;
-        for (int d = 0; d < 3; ++d) put(gt_lam[d]);
-        for (int k = 0; k < nf; ++k) put(resid[k]);
-        if (b.slack[a] >= 0) put(1.0);
-        if (av.other_agent >= 0) {
-          for (int d = 0; d < 3; ++d) put(-gt_lam[d]);
-        }
-        const Eigen::VectorXd ggl = 2.0 * (G * gt_lam);
-        for (int k = 0; k < nf; ++k) put(ggl[k]);
-      }
-    }
-  }
+  VisitJacobian(z, WriteValues(values));
 }
 
 void ObcaNlpEvaluator::HessianValues(const Eigen::VectorXd& z, double sigma,
                                      const Eigen::VectorXd& y, double* values) const {
   (void)z;  // the Hessian of the Lagrangian does not depend on z (bilinear and quadratic terms)
-  size_t e = 0;
-  auto put = [&](double v) { values[e++] = v; };
-  for (size_t i = 0; i < problem_.agents.size(); ++i) {
-    const ObcaNlpAgent& agent = problem_.agents[i];
-    for (int l = 1; l <= horizon_; ++l) {
-      const Block& b = block(static_cast<int>(i), l);
-      const OcpQpStage& prev = agent.qp.stages[static_cast<size_t>(l - 1)];
-      const OcpQpStage& st = agent.qp.stages[static_cast<size_t>(l)];
-      for (int c = 0; c < kNx; ++c) {
-        for (int r = c; r < kNx; ++r) {
-          if (st.Q(r, c) != 0.0 || st.Q(c, r) != 0.0) put(sigma * 0.5 * (st.Q(r, c) + st.Q(c, r)));
-        }
-      }
-      for (int c = 0; c < kNu; ++c) {
-        for (int r = c; r < kNu; ++r) {
-          if (prev.R(r, c) != 0.0 || prev.R(c, r) != 0.0) {
-            put(sigma * 0.5 * (prev.R(r, c) + prev.R(c, r)));
-          }
-        }
-      }
-      for (size_t s = 0; s < b.sx_state.size(); ++s) {
-        if (st.x_soft_l2[b.sx_state[s]] > 0) put(sigma * st.x_soft_l2[b.sx_state[s]]);
-      }
-      for (size_t a = 0; a < agent.avoid.size(); ++a) {
-        const ObcaAvoidance& av = agent.avoid[a];
-        const Eigen::MatrixX3d& G = av.shape->A();
-        const int nf = av.shape->num_halfspaces();
-        const double yd = y[b.dist_row[a]];
-        const double yn = y[b.norm_row[a]];
-        if (b.slack[a] >= 0 && av.slack_l2 > 0) put(sigma * av.slack_l2);
-        for (int k = 0; k < nf; ++k) {
-          for (int d = 0; d < 3; ++d) put(yd * G(k, d));
-        }
-        if (av.other_agent >= 0) {
-          for (int k = 0; k < nf; ++k) {
-            for (int d = 0; d < 3; ++d) put(-yd * G(k, d));
-          }
-        }
-        for (int c = 0; c < nf; ++c) {
-          for (int r = c; r < nf; ++r) put(2.0 * yn * G.row(r).dot(G.row(c)));
-        }
-      }
-    }
-  }
-}
-
-Eigen::MatrixXd ObcaNlpEvaluator::DenseJacobian(const Eigen::VectorXd& z) const {
-  return swarmpc::DenseJacobian(*this, z);
-}
-
-Eigen::MatrixXd ObcaNlpEvaluator::DenseHessian(const Eigen::VectorXd& z, double sigma,
-                                               const Eigen::VectorXd& y) const {
-  return swarmpc::DenseHessian(*this, z, sigma, y);
+  VisitHessian(sigma, y, WriteValues(values));
 }
 
 void ObcaNlpEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eigen::VectorXd* g_lo,
                               Eigen::VectorXd* g_hi) const {
-  z_lo->setConstant(n_, -kInf);
-  z_hi->setConstant(n_, kInf);
-  g_lo->setConstant(m_, -kInf);
-  g_hi->setConstant(m_, kInf);
-  for (size_t i = 0; i < problem_.agents.size(); ++i) {
-    const ObcaNlpAgent& agent = problem_.agents[i];
-    for (int l = 1; l <= horizon_; ++l) {
-      const Block& b = block(static_cast<int>(i), l);
-      const OcpQpStage& prev = agent.qp.stages[static_cast<size_t>(l - 1)];
-      const OcpQpStage& st = agent.qp.stages[static_cast<size_t>(l)];
-      for (int s = 0; s < kNx; ++s) {
-        if (st.StateBoundSoft(s)) continue;
-        (*z_lo)[b.x + s] = st.x_lo[s];
-        (*z_hi)[b.x + s] = st.x_hi[s];
-      }
-      z_lo->segment<kNu>(b.u) = prev.u_lo;
-      z_hi->segment<kNu>(b.u) = prev.u_hi;
-      g_lo->segment<kNx>(b.row).setZero();
-      g_hi->segment<kNx>(b.row).setZero();
-      for (size_t s = 0; s < b.sx_state.size(); ++s) {
-        (*z_lo)[b.sx_var[s]] = 0.0;
-        if (b.sx_up[s] >= 0) (*g_hi)[b.sx_up[s]] = st.x_hi[b.sx_state[s]];
-        if (b.sx_lo[s] >= 0) (*g_lo)[b.sx_lo[s]] = st.x_lo[b.sx_state[s]];
-      }
-      for (size_t a = 0; a < agent.avoid.size(); ++a) {
-        const int nf = agent.avoid[a].shape->num_halfspaces();
-        z_lo->segment(b.lam[a], nf).setZero();
-        if (b.slack[a] >= 0) (*z_lo)[b.slack[a]] = 0.0;
-        (*g_lo)[b.dist_row[a]] = agent.avoid[a].d_min;
-        (*g_hi)[b.norm_row[a]] = 1.0;
-      }
+  SetUnbounded(n_, m_, z_lo, z_hi, g_lo, g_hi);
+  ForEachStage([&](int, int, const ObcaNlpAgent& agent, const Block& b, const OcpQpStage& prev,
+                   const OcpQpStage& st) {
+    for (int s = 0; s < kNx; ++s) {
+      if (st.StateBoundSoft(s)) continue;
+      (*z_lo)[b.x + s] = st.x_lo[s];
+      (*z_hi)[b.x + s] = st.x_hi[s];
     }
-  }
+    z_lo->segment<kNu>(b.u) = prev.u_lo;
+    z_hi->segment<kNu>(b.u) = prev.u_hi;
+    g_lo->segment<kNx>(b.row).setZero();
+    g_hi->segment<kNx>(b.row).setZero();
+    for (size_t s = 0; s < b.sx_state.size(); ++s) {
+      (*z_lo)[b.sx_var[s]] = 0.0;
+      if (b.sx_up[s] >= 0) (*g_hi)[b.sx_up[s]] = st.x_hi[b.sx_state[s]];
+      if (b.sx_lo[s] >= 0) (*g_lo)[b.sx_lo[s]] = st.x_lo[b.sx_state[s]];
+    }
+    for (size_t a = 0; a < agent.avoid.size(); ++a) {
+      const int nf = agent.avoid[a].shape->num_halfspaces();
+      z_lo->segment(b.lam[a], nf).setZero();
+      if (b.slack[a] >= 0) (*z_lo)[b.slack[a]] = 0.0;
+      (*g_lo)[b.dist_row[a]] = agent.avoid[a].d_min;
+      (*g_hi)[b.norm_row[a]] = 1.0;
+    }
+  });
 }
 
 void ObcaNlpEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const {
@@ -571,24 +448,12 @@ void ObcaNlpEvaluator::Unpack(const Eigen::VectorXd& z, ObcaNlpSolution* solutio
 
 void ObcaNlpEvaluator::ShiftVariables(Eigen::VectorXd* z) const {
   if (!uniform_ || z->size() != n_) return;
-  for (size_t i = 0; i < blocks_.size(); ++i) {
-    for (int l = 1; l < horizon_; ++l) {
-      const Block& to = block(static_cast<int>(i), l);
-      const Block& from = block(static_cast<int>(i), l + 1);
-      z->segment(to.var, to.nvar) = z->segment(from.var, from.nvar).eval();
-    }
-  }
+  ShiftBlocks(blocks_, &Block::var, &Block::nvar, z);
 }
 
 void ObcaNlpEvaluator::ShiftRows(Eigen::VectorXd* y) const {
   if (!uniform_ || y->size() != m_) return;
-  for (size_t i = 0; i < blocks_.size(); ++i) {
-    for (int l = 1; l < horizon_; ++l) {
-      const Block& to = block(static_cast<int>(i), l);
-      const Block& from = block(static_cast<int>(i), l + 1);
-      y->segment(to.row, to.nrow) = y->segment(from.row, from.nrow).eval();
-    }
-  }
+  ShiftBlocks(blocks_, &Block::row, &Block::nrow, y);
 }
 
 // --- IPOPT --------------------------------------------------------------------------------------

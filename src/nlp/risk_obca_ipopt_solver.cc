@@ -19,6 +19,20 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 bool IsCvarType(RiskType type) { return type == RiskType::kCvar || type == RiskType::kDrCvar; }
 
+/// The warm-start shift of the keep-out groups of one stage: each group's segment of `v` (first
+/// index `start`, size `count`) takes the next stage's when both stages give the group the same
+/// type and size.
+template <class Group>
+void ShiftGroups(const std::vector<Group>& to, const std::vector<Group>& from, int Group::*start,
+                 int Group::*count, Eigen::VectorXd* v) {
+  for (size_t a = 0; a < to.size(); ++a) {
+    const Group& gt = to[a];
+    const Group& gf = from[a];
+    if (gt.type != gf.type || gt.*count != gf.*count) continue;
+    v->segment(gt.*start, gt.*count) = v->segment(gf.*start, gf.*count).eval();
+  }
+}
+
 }  // namespace
 
 RiskObcaSolution RiskObcaEvaluator::HoldGuess() const {
@@ -192,12 +206,8 @@ void RiskObcaEvaluator::ShiftVariables(Eigen::VectorXd* z) const {
       const int count = static_cast<int>(to.sx_var.size());
       z->segment(to.sx_var[0], count) = z->segment(from.sx_var[0], count).eval();
     }
-    for (size_t a = 0; a < problem_.keep_outs.size(); ++a) {
-      const Group& gt = groups_[static_cast<size_t>(l - 1)][a];
-      const Group& gf = groups_[static_cast<size_t>(l)][a];
-      if (gt.type != gf.type || gt.nvar != gf.nvar) continue;
-      z->segment(gt.var, gt.nvar) = z->segment(gf.var, gf.nvar).eval();
-    }
+    ShiftGroups(groups_[static_cast<size_t>(l - 1)], groups_[static_cast<size_t>(l)], &Group::var,
+                &Group::nvar, z);
   }
 }
 
@@ -216,12 +226,8 @@ void RiskObcaEvaluator::ShiftRows(Eigen::VectorXd* y) const {
     } else {
       y->segment(to.row, nx_) = y->segment(from.row, nx_).eval();
     }
-    for (size_t a = 0; a < problem_.keep_outs.size(); ++a) {
-      const Group& gt = groups_[static_cast<size_t>(l - 1)][a];
-      const Group& gf = groups_[static_cast<size_t>(l)][a];
-      if (gt.type != gf.type || gt.nrow != gf.nrow) continue;
-      y->segment(gt.row, gt.nrow) = y->segment(gf.row, gf.nrow).eval();
-    }
+    ShiftGroups(groups_[static_cast<size_t>(l - 1)], groups_[static_cast<size_t>(l)], &Group::row,
+                &Group::nrow, y);
   }
 }
 

@@ -3,7 +3,6 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <string>
 #include <vector>
 
@@ -12,13 +11,6 @@
 #include "swarmpc/risk/risk_measures.h"
 
 namespace swarmpc {
-namespace {
-
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
-bool HasFiniteBound(double lo, double hi) { return lo > -kInf || hi < kInf; }
-
-}  // namespace
 
 // --- problem -----------------------------------------------------------------------------------
 
@@ -175,22 +167,8 @@ void RiskObcaEvaluator::BuildLayout() {
   for (int l = 1; l <= horizon_; ++l) {
     Block& b = blocks_[static_cast<size_t>(l - 1)];
     const OcpQpStage& st = qp.stages[static_cast<size_t>(l)];
-    b.var = n_;
-    b.row = m_;
-    b.x = n_;
-    n_ += nx_;
-    b.u = n_;
-    n_ += nu_;
-    for (int s = 0; s < nx_; ++s) {
-      if (!st.StateBoundSoft(s) || !HasFiniteBound(st.x_lo[s], st.x_hi[s])) continue;
-      b.sx_state.push_back(s);
-      b.sx_var.push_back(n_++);
-    }
-    m_ += nx_;  // dynamics
-    for (int s : b.sx_state) {
-      b.sx_up.push_back(st.x_hi[s] < kInf ? m_++ : -1);
-      b.sx_lo.push_back(st.x_lo[s] > -kInf ? m_++ : -1);
-    }
+    AddStageVariables(st, nx_, nu_, &b, &n_);
+    AddStageRows(st, nx_, &b, &m_);
     b.nvar = n_ - b.var;
     b.nrow = m_ - b.row;
     signature_.push_back(b.nvar);
@@ -222,24 +200,22 @@ void RiskObcaEvaluator::BuildLayout() {
 
   const std::vector<double> zero_n(static_cast<size_t>(n_), 0.0);
   const std::vector<double> zero_m(static_cast<size_t>(m_), 0.0);
-  VisitJacobian(zero_n.data(), [this](int r, int c, double) {
-    jac_row_.push_back(r);
-    jac_col_.push_back(c);
-  });
-  VisitHessian(zero_n.data(), 0.0, zero_m.data(), [this](int r, int c, double) {
-    hess_row_.push_back(std::max(r, c));
-    hess_col_.push_back(std::min(r, c));
-  });
+  VisitJacobian(zero_n.data(), RecordSparsity(&jac_row_, &jac_col_));
+  VisitHessian(zero_n.data(), 0.0, zero_m.data(), RecordLowerSparsity(&hess_row_, &hess_col_));
+}
+
+template <typename Fn>
+void RiskObcaEvaluator::ForEachStage(Fn&& fn) const {
+  for (int l = 1; l <= horizon_; ++l) {
+    fn(l, blocks_[static_cast<size_t>(l - 1)], problem_.qp.stages[static_cast<size_t>(l - 1)],
+       problem_.qp.stages[static_cast<size_t>(l)]);
+  }
 }
 
 double RiskObcaEvaluator::Objective(const double* z) const {
   if (!valid_) return 0.0;
   double f = 0.0;
-  const OcpQp& qp = problem_.qp;
-  for (int l = 1; l <= horizon_; ++l) {
-    const Block& b = blocks_[static_cast<size_t>(l - 1)];
-    const OcpQpStage& prev = qp.stages[static_cast<size_t>(l - 1)];
-    const OcpQpStage& st = qp.stages[static_cast<size_t>(l)];
+  ForEachStage([&](int l, const Block& b, const OcpQpStage& prev, const OcpQpStage& st) {
     const Eigen::Map<const Eigen::VectorXd> x(z + b.x, nx_);
     const Eigen::Map<const Eigen::VectorXd> u(z + b.u, nu_);
     f += 0.5 * x.dot(st.Q.lazyProduct(x)) + st.q.dot(x) + 0.5 * u.dot(prev.R.lazyProduct(u)) +
@@ -255,7 +231,7 @@ double RiskObcaEvaluator::Objective(const double* z) const {
       const double sv = z[g.sigma];
       f += 0.5 * ko.slack_l2 * sv * sv + ko.slack_l1 * sv;
     }
-  }
+  });
   return f;
 }
 
@@ -263,11 +239,7 @@ bool RiskObcaEvaluator::EvalGradient(const double* z, double* grad) const {
   if (!valid_) return false;
   Eigen::Map<Eigen::VectorXd> gv(grad, n_);
   gv.setZero();
-  const OcpQp& qp = problem_.qp;
-  for (int l = 1; l <= horizon_; ++l) {
-    const Block& b = blocks_[static_cast<size_t>(l - 1)];
-    const OcpQpStage& prev = qp.stages[static_cast<size_t>(l - 1)];
-    const OcpQpStage& st = qp.stages[static_cast<size_t>(l)];
+  ForEachStage([&](int l, const Block& b, const OcpQpStage& prev, const OcpQpStage& st) {
     const Eigen::Map<const Eigen::VectorXd> x(z + b.x, nx_);
     const Eigen::Map<const Eigen::VectorXd> u(z + b.u, nu_);
     gv.segment(b.x, nx_).noalias() = st.Q * x;
@@ -283,7 +255,7 @@ bool RiskObcaEvaluator::EvalGradient(const double* z, double* grad) const {
       const RiskKeepOut& ko = problem_.keep_outs[a];
       gv[g.sigma] = ko.slack_l2 * z[g.sigma] + ko.slack_l1;
     }
-  }
+  });
   return true;
 }
 
@@ -294,9 +266,7 @@ bool RiskObcaEvaluator::EvalConstraints(const double* z, double* g) const {
   const double alpha = problem_.risk.alpha;
   const double theta = problem_.risk.theta;
   const double eps2 = problem_.chance_epsilon * problem_.chance_epsilon;
-  for (int l = 1; l <= horizon_; ++l) {
-    const Block& b = blocks_[static_cast<size_t>(l - 1)];
-    const OcpQpStage& prev = qp.stages[static_cast<size_t>(l - 1)];
+  ForEachStage([&](int l, const Block& b, const OcpQpStage& prev, const OcpQpStage&) {
     const double* xp_data = l == 1 ? qp.x0.data() : z + blocks_[static_cast<size_t>(l - 2)].x;
     const Eigen::Map<const Eigen::VectorXd> xp(xp_data, nx_);
     const Eigen::Map<const Eigen::VectorXd> x(z + b.x, nx_);
@@ -352,7 +322,7 @@ bool RiskObcaEvaluator::EvalConstraints(const double* z, double* g) const {
         gv[grp.row] = theta / alpha * lam_theta - t + sum_s / (alpha * S) - sigma;
       }
     }
-  }
+  });
   return true;
 }
 
@@ -370,36 +340,11 @@ Eigen::VectorXd RiskObcaEvaluator::Constraints(const Eigen::VectorXd& z) const {
 
 template <typename Put>
 void RiskObcaEvaluator::VisitJacobian(const double* z, Put&& put) const {
-  const OcpQp& qp = problem_.qp;
   const double alpha = problem_.risk.alpha;
   const double theta = problem_.risk.theta;
   const double eps2 = problem_.chance_epsilon * problem_.chance_epsilon;
-  for (int l = 1; l <= horizon_; ++l) {
-    const Block& b = blocks_[static_cast<size_t>(l - 1)];
-    const OcpQpStage& prev = qp.stages[static_cast<size_t>(l - 1)];
-    for (int r = 0; r < nx_; ++r) {
-      const int row = b.row + r;
-      if (l > 1) {
-        const int xp = blocks_[static_cast<size_t>(l - 2)].x;
-        for (int j = 0; j < nx_; ++j) {
-          if (prev.A(r, j) != 0.0) put(row, xp + j, prev.A(r, j));
-        }
-      }
-      for (int j = 0; j < nu_; ++j) {
-        if (prev.B(r, j) != 0.0) put(row, b.u + j, prev.B(r, j));
-      }
-      put(row, b.x + r, -1.0);
-    }
-    for (size_t s = 0; s < b.sx_state.size(); ++s) {
-      if (b.sx_up[s] >= 0) {
-        put(b.sx_up[s], b.x + b.sx_state[s], 1.0);
-        put(b.sx_up[s], b.sx_var[s], -1.0);
-      }
-      if (b.sx_lo[s] >= 0) {
-        put(b.sx_lo[s], b.x + b.sx_state[s], 1.0);
-        put(b.sx_lo[s], b.sx_var[s], 1.0);
-      }
-    }
+  ForEachStage([&](int l, const Block& b, const OcpQpStage& prev, const OcpQpStage&) {
+    VisitStageJacobian(prev, b, l > 1 ? blocks_[static_cast<size_t>(l - 2)].x : -1, nx_, nu_, put);
     const Eigen::Map<const Vec3> p(z + b.x);
     for (size_t a = 0; a < problem_.keep_outs.size(); ++a) {
       const Group& grp = groups_[static_cast<size_t>(l - 1)][a];
@@ -448,24 +393,19 @@ void RiskObcaEvaluator::VisitJacobian(const double* z, Put&& put) const {
         }
       }
     }
-  }
+  });
 }
 
 void RiskObcaEvaluator::JacobianValues(const double* z, double* values) const {
   if (!valid_) return;
-  size_t e = 0;
-  VisitJacobian(z, [&](int, int, double v) { values[e++] = v; });
+  VisitJacobian(z, WriteValues(values));
 }
 
 template <typename Put>
 void RiskObcaEvaluator::VisitHessian(const double* z, double sigma_f, const double* y,
                                      Put&& put) const {
-  const OcpQp& qp = problem_.qp;
   const double eps2 = problem_.chance_epsilon * problem_.chance_epsilon;
-  for (int l = 1; l <= horizon_; ++l) {
-    const Block& b = blocks_[static_cast<size_t>(l - 1)];
-    const OcpQpStage& prev = qp.stages[static_cast<size_t>(l - 1)];
-    const OcpQpStage& st = qp.stages[static_cast<size_t>(l)];
+  ForEachStage([&](int l, const Block& b, const OcpQpStage& prev, const OcpQpStage& st) {
     for (int c = 0; c < nx_; ++c) {
       for (int r = c; r < nx_; ++r) {
         if (st.Q(r, c) != 0.0) put(b.x + r, b.x + c, sigma_f * st.Q(r, c));
@@ -527,37 +467,20 @@ void RiskObcaEvaluator::VisitHessian(const double* z, double sigma_f, const doub
         if (grp.lam_theta >= 0) put(grp.lam_theta, grp.lam_theta, -2.0 * sum_yn);
       }
     }
-  }
+  });
 }
 
 void RiskObcaEvaluator::HessianValues(const double* z, double sigma_f, const double* y,
                                       double* values) const {
   if (!valid_) return;
-  size_t e = 0;
-  VisitHessian(z, sigma_f, y, [&](int, int, double v) { values[e++] = v; });
-}
-
-Eigen::MatrixXd RiskObcaEvaluator::DenseJacobian(const Eigen::VectorXd& z) const {
-  return swarmpc::DenseJacobian(*this, z);
-}
-
-Eigen::MatrixXd RiskObcaEvaluator::DenseHessian(const Eigen::VectorXd& z, double sigma_f,
-                                                const Eigen::VectorXd& y) const {
-  return swarmpc::DenseHessian(*this, z, sigma_f, y);
+  VisitHessian(z, sigma_f, y, WriteValues(values));
 }
 
 void RiskObcaEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eigen::VectorXd* g_lo,
                                Eigen::VectorXd* g_hi) const {
-  z_lo->setConstant(n_, -kInf);
-  z_hi->setConstant(n_, kInf);
-  g_lo->setConstant(m_, -kInf);
-  g_hi->setConstant(m_, kInf);
+  SetUnbounded(n_, m_, z_lo, z_hi, g_lo, g_hi);
   if (!valid_) return;
-  const OcpQp& qp = problem_.qp;
-  for (int l = 1; l <= horizon_; ++l) {
-    const Block& b = blocks_[static_cast<size_t>(l - 1)];
-    const OcpQpStage& prev = qp.stages[static_cast<size_t>(l - 1)];
-    const OcpQpStage& st = qp.stages[static_cast<size_t>(l)];
+  ForEachStage([&](int l, const Block& b, const OcpQpStage& prev, const OcpQpStage& st) {
     for (int s = 0; s < nx_; ++s) {
       if (st.StateBoundSoft(s)) continue;
       (*z_lo)[b.x + s] = st.x_lo[s];
@@ -594,7 +517,7 @@ void RiskObcaEvaluator::Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eig
         }
       }
     }
-  }
+  });
 }
 
 void RiskObcaEvaluator::EvalBounds(double* z_lo, double* z_hi, double* g_lo, double* g_hi) const {

@@ -1,9 +1,12 @@
 // The `controller:` section of a scenario file: one table of keys, each with its parser and the
 // controller types that accept it (docs/scenario-format.md).
 #include <algorithm>
+#include <cstddef>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "../common/enum_names.h"
 #include "scenario_sections.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/nlp/qp_solvers.h"
@@ -13,6 +16,36 @@ namespace swarmpc::internal {
 // --- controller ----------------------------------------------------------------------------------
 
 namespace {
+
+constexpr EnumName<Discretization> kDiscretizations[] = {
+    {Discretization::kZeroOrderHold, "zoh"},
+    {Discretization::kForwardEuler, "euler"},
+};
+
+constexpr EnumName<TerminalCost> kTerminalCosts[] = {
+    {TerminalCost::kLqr, "lqr"},
+    {TerminalCost::kStage, "stage"},
+};
+
+/// Reads the name under `key` as the value `table` gives it; an unknown name fails, naming
+/// `what` and the known names.
+template <typename Enum, std::size_t N>
+void ReadName(const Context& ctx, const YAML::Node& node, const std::string& key,
+              const EnumName<Enum> (&table)[N], const char* what, Enum* value) {
+  const std::string name = ctx.String(node, key);
+  if (const std::optional<Enum> known = ValueIn(table, name)) {
+    *value = *known;
+    return;
+  }
+  std::string message = "unknown ";
+  message += what;
+  message += " '" + name + "'; known: ";
+  for (std::size_t i = 0; i < N; ++i) {
+    if (i > 0) message += ", ";
+    message += table[i].name;
+  }
+  ctx.Fail(node, key, message);
+}
 
 /// Reads one key under `controller:` into the spec.
 using ControllerKeyParser = void (*)(const Context& ctx, const YAML::Node& node,
@@ -55,26 +88,12 @@ const std::vector<ControllerKey>& ControllerKeys() {
        {}},
       {"discretization",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
-         const std::string method = ctx.String(node, key);
-         if (method == "zoh") {
-           s->discretization = Discretization::kZeroOrderHold;
-         } else if (method == "euler") {
-           s->discretization = Discretization::kForwardEuler;
-         } else {
-           ctx.Fail(node, key, "unknown discretization '" + method + "'; known: zoh, euler");
-         }
+         ReadName(ctx, node, key, kDiscretizations, "discretization", &s->discretization);
        },
        {}},
       {"terminal_cost",
        [](const Context& ctx, const YAML::Node& node, const std::string& key, ControllerSpec* s) {
-         const std::string kind = ctx.String(node, key);
-         if (kind == "lqr") {
-           s->terminal_cost = TerminalCost::kLqr;
-         } else if (kind == "stage") {
-           s->terminal_cost = TerminalCost::kStage;
-         } else {
-           ctx.Fail(node, key, "unknown terminal cost '" + kind + "'; known: lqr, stage");
-         }
+         ReadName(ctx, node, key, kTerminalCosts, "terminal cost", &s->terminal_cost);
        },
        {}},
       {"time_budget",

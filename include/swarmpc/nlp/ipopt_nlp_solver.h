@@ -43,13 +43,13 @@ class SparseNlp {
   /// ∇²(sigma f + Σ_r y_r g_r) at z, the entries of `hessian_rows`/`hessian_cols`.
   virtual bool EvalHessian(const double* z, double sigma, const double* y,
                            double* values) const = 0;
-};
 
-/// The constraint Jacobian of `nlp` at z as a dense m × n matrix (tests; allocates).
-Eigen::MatrixXd DenseJacobian(const SparseNlp& nlp, const Eigen::VectorXd& z);
-/// The full symmetric Lagrangian Hessian of `nlp` at (z, sigma, y), dense n × n (tests).
-Eigen::MatrixXd DenseHessian(const SparseNlp& nlp, const Eigen::VectorXd& z, double sigma,
-                             const Eigen::VectorXd& y);
+  /// The constraint Jacobian at z as a dense m × n matrix (tests; allocates).
+  Eigen::MatrixXd DenseJacobian(const Eigen::VectorXd& z) const;
+  /// The full symmetric Lagrangian Hessian at (z, sigma, y), dense n × n (tests; allocates).
+  Eigen::MatrixXd DenseHessian(const Eigen::VectorXd& z, double sigma,
+                               const Eigen::VectorXd& y) const;
+};
 
 /// IPOPT settings fixed for the lifetime of an `IpoptNlpSolver` (all off: IPOPT's defaults).
 struct IpoptNlpSettings {

@@ -86,10 +86,6 @@ class ObcaNlpEvaluator final : public SparseNlp {
   const std::vector<int>& hessian_cols() const override { return hess_col_; }
   void HessianValues(const Eigen::VectorXd& z, double sigma, const Eigen::VectorXd& y,
                      double* values) const;
-  /// Dense versions (tests only; allocate).
-  Eigen::MatrixXd DenseJacobian(const Eigen::VectorXd& z) const;
-  Eigen::MatrixXd DenseHessian(const Eigen::VectorXd& z, double sigma,
-                               const Eigen::VectorXd& y) const;
 
   void Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eigen::VectorXd* g_lo,
               Eigen::VectorXd* g_hi) const;
@@ -128,6 +124,17 @@ class ObcaNlpEvaluator final : public SparseNlp {
   };
   const Block& block(int agent, int stage) const { return blocks_[agent][stage - 1]; }
   void BuildStructure();
+  // Calls fn(agent index, l, agent, block, stage l − 1, stage l) for every agent and l = 1..N.
+  template <typename Fn>
+  void ForEachStage(Fn&& fn) const;
+  // The centre of `av` at stage l: the other agent's position in z, else the stage's offset.
+  Vec3 Center(const ObcaAvoidance& av, int l, const Eigen::VectorXd& z) const;
+  // One pass over the Jacobian / Hessian entries, put(row, col, value): the same code builds
+  // the structure (at z = 0, y = 0) and the values.
+  template <typename Put>
+  void VisitJacobian(const Eigen::VectorXd& z, Put&& put) const;
+  template <typename Put>
+  void VisitHessian(double sigma, const Eigen::VectorXd& y, Put&& put) const;
 
   ObcaNlpProblem problem_;
   int horizon_ = 0;

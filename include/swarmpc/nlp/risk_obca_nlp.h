@@ -148,10 +148,6 @@ class RiskObcaEvaluator final : public SparseNlp {
   const std::vector<int>& hessian_rows() const override { return hess_row_; }
   const std::vector<int>& hessian_cols() const override { return hess_col_; }
   void HessianValues(const double* z, double sigma_f, const double* y, double* values) const;
-  /// Dense versions (tests only; allocate).
-  Eigen::MatrixXd DenseJacobian(const Eigen::VectorXd& z) const;
-  Eigen::MatrixXd DenseHessian(const Eigen::VectorXd& z, double sigma_f,
-                               const Eigen::VectorXd& y) const;
 
   /// Variable and row bounds (±inf where none).
   void Bounds(Eigen::VectorXd* z_lo, Eigen::VectorXd* z_hi, Eigen::VectorXd* g_lo,
@@ -203,6 +199,9 @@ class RiskObcaEvaluator final : public SparseNlp {
     std::vector<int> sx_state, sx_var, sx_up, sx_lo;
     int nvar = 0, nrow = 0;
   };
+  // Calls fn(l, block, stage l − 1, stage l) for l = 1..N.
+  template <typename Fn>
+  void ForEachStage(Fn&& fn) const;
   // One pass over the Jacobian / Hessian entries, put(row, col, value): the same code builds
   // the structure (at z = 0, y = 0) and the values.
   template <typename Put>

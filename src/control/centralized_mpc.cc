@@ -387,13 +387,7 @@ class CentralizedSwarmController final : public SwarmController {
     commands->resize(n);
     stats->solve_times_s.clear();
     stats->solver_failures = 0;
-    measured_.resize(n);
-    goals_.resize(n);
-    for (size_t i = 0; i < n; ++i) {
-      const bool have = i < observation.agents.size();
-      measured_[i] = have ? observation.agents[i].state : State::Zero();
-      goals_[i] = have ? observation.agents[i].goal : Vec3::Zero();
-    }
+    internal::MeasuredAndGoals(observation, n, &measured_, &goals_, State::Zero());
     CentralizedMpcResult r = mpc_.Step(measured_, goals_);
     internal::MoveToCommands(&r, commands, stats);
     stats->wall_time_s = SecondsSince(start);

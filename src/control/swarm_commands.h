@@ -35,16 +35,18 @@ inline void SetDroneStepStats(const AgentCommand& command, double solve_time_s,
   plan_vel->clear();
 }
 
-/// The measured states and goals of `observation`'s first n drones; a drone missing from it is
-/// non-finite (so the MPC takes its documented fallback rather than invent a state).
-inline void MeasuredAndGoals(const SwarmObservation& observation, size_t n,
-                             std::vector<State>* measured, std::vector<Vec3>* goals) {
+/// The measured states and goals of `observation`'s first n drones. A drone missing from it gets
+/// the state `missing` and a zero goal; by default non-finite, so that a decentralised MPC takes
+/// its documented fallback rather than invent a state.
+inline void MeasuredAndGoals(
+    const SwarmObservation& observation, size_t n, std::vector<State>* measured,
+    std::vector<Vec3>* goals,
+    const State& missing = State::Constant(std::numeric_limits<double>::infinity())) {
   measured->resize(n);
   goals->resize(n);
   for (size_t i = 0; i < n; ++i) {
     const bool have = i < observation.agents.size();
-    (*measured)[i] = have ? observation.agents[i].state
-                          : State::Constant(std::numeric_limits<double>::infinity());
+    (*measured)[i] = have ? observation.agents[i].state : missing;
     (*goals)[i] = have ? observation.agents[i].goal : Vec3::Zero();
   }
 }

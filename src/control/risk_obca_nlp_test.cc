@@ -12,6 +12,7 @@
 #include <random>
 #include <set>
 
+#include "../nlp/obca_nlp_test_util.h"
 #include "swarmpc/common/finite_difference.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/vehicle.h"
@@ -25,54 +26,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr RiskType kAllTypes[] = {RiskType::kDeterministic, RiskType::kChance, RiskType::kCvar,
                                   RiskType::kDrCvar};
 
-const char* Name(RiskType type) {
-  switch (type) {
-    case RiskType::kDeterministic:
-      return "deterministic";
-    case RiskType::kChance:
-      return "chance";
-    case RiskType::kCvar:
-      return "cvar";
-    case RiskType::kDrCvar:
-      return "dr-cvar";
-  }
-  return "?";
-}
-
-/// A random well-scaled OCP (12 states, 4 inputs, soft and hard, one- and two-sided state
-/// bounds), as in obca_nlp_test.cc.
-OcpQp RandomQp(int n_h) {
-  OcpQp qp;
-  qp.Resize(n_h, kNx, kNu, 0);
-  for (int k = 0; k <= n_h; ++k) {
-    OcpQpStage& st = qp.stages[static_cast<size_t>(k)];
-    const Eigen::MatrixXd q = 0.3 * Eigen::MatrixXd::Random(kNx, kNx);
-    st.Q = k == 0 ? Eigen::MatrixXd::Zero(kNx, kNx)
-                  : Eigen::MatrixXd(q * q.transpose() + Eigen::MatrixXd::Identity(kNx, kNx));
-    st.q = 0.3 * Eigen::VectorXd::Random(kNx);
-    if (k < n_h) {
-      st.A = Eigen::MatrixXd::Identity(kNx, kNx) + 0.1 * Eigen::MatrixXd::Random(kNx, kNx);
-      st.B = 0.3 * Eigen::MatrixXd::Random(kNx, kNu);
-      st.c = 0.1 * Eigen::VectorXd::Random(kNx);
-      st.R = Eigen::VectorXd::Constant(kNu, 2.0).asDiagonal();
-      st.r = Eigen::VectorXd::Random(kNu);
-      st.u_lo = Eigen::VectorXd::Constant(kNu, -3);
-      st.u_hi = Eigen::VectorXd::Constant(kNu, 3);
-    }
-    if (k > 0) {
-      st.x_lo = Eigen::VectorXd::Constant(kNx, -10);
-      st.x_hi = Eigen::VectorXd::Constant(kNx, 10);
-      st.x_hi[5] = kInf;
-      st.x_lo[7] = -kInf;
-      st.x_soft_l2 = Eigen::VectorXd::Constant(kNx, 100);
-      st.x_soft_l1 = Eigen::VectorXd::Constant(kNx, 10);
-      st.x_soft_l2[3] = 0;  // hard
-      st.x_soft_l1[3] = 0;
-    }
-  }
-  qp.x0 = 0.3 * Eigen::VectorXd::Random(kNx);
-  return qp;
-}
+std::string Name(RiskType type) { return std::string(RiskTypeName(type)); }
 
 /// N = 3, a box (soft) and an octagonal prism (L1 slack only) with random predicted positions
 /// and S = 4 random samples per stage; the prism has no samples at stage 2 (deterministic row
@@ -80,7 +34,7 @@ OcpQp RandomQp(int n_h) {
 RiskObcaProblem SmallProblem(RiskType type) {
   std::srand(5);
   RiskObcaProblem problem;
-  problem.qp = RandomQp(3);
+  problem.qp = testing::RandomWellScaledQp(3);
   problem.risk.type = type;
   problem.risk.alpha = 0.3;
   problem.risk.theta = 0.05;
@@ -114,38 +68,22 @@ TEST(RiskObcaEvaluatorTest, DerivativesOfEveryRiskTypeMatchFiniteDifferences) {
     std::string error;
     ASSERT_TRUE(problem.IsValid(&error)) << error;
     const RiskObcaEvaluator eval(problem);
-    const int n = eval.num_variables();
-    const int m = eval.num_constraints();
-    ASSERT_GT(n, 90);
-    std::mt19937 rng(11);
-    std::uniform_real_distribution<double> u(0.1, 1.5);
-    Eigen::VectorXd z(n);
-    for (int i = 0; i < n; ++i) z[i] = u(rng);
-    Eigen::VectorXd y(m);
-    for (int i = 0; i < m; ++i) y[i] = u(rng) - 0.8;
+    ASSERT_GT(eval.num_variables(), 90);
+    const testing::NumericalDerivatives fd = testing::NumericalDerivativesAtRandomPoint(eval, 0.7);
+    const Eigen::VectorXd& z = fd.z;
+    EXPECT_LT(MaxAbsDiff(eval.Gradient(z).transpose(), fd.gradient), 1e-5);
 
-    const Eigen::MatrixXd grad_fd = NumericalJacobian(
-        [&](const Eigen::VectorXd& v) { return Eigen::VectorXd::Constant(1, eval.Objective(v)); },
-        z);
-    EXPECT_LT(MaxAbsDiff(eval.Gradient(z).transpose(), grad_fd), 1e-5);
-
-    const Eigen::MatrixXd jac_fd =
-        NumericalJacobian([&](const Eigen::VectorXd& v) { return eval.Constraints(v); }, z);
     const Eigen::MatrixXd J = eval.DenseJacobian(z);
-    EXPECT_LT(MaxAbsDiff(J, jac_fd), 1e-6);
+    EXPECT_LT(MaxAbsDiff(J, fd.jacobian), 1e-6);
     // The structure covers every nonzero, without duplicates.
-    EXPECT_EQ((J.array() != 0).count(), (jac_fd.array().abs() > 1e-9).count());
+    EXPECT_EQ((J.array() != 0).count(), (fd.jacobian.array().abs() > 1e-9).count());
     std::set<std::pair<int, int>> jac_seen;
     for (int e = 0; e < eval.jacobian_nonzeros(); ++e) {
       EXPECT_TRUE(jac_seen.insert({eval.jacobian_rows()[e], eval.jacobian_cols()[e]}).second);
     }
 
-    const double sigma = 0.7;
-    auto lagrangian_gradient = [&](const Eigen::VectorXd& v) {
-      return Eigen::VectorXd(sigma * eval.Gradient(v) + eval.DenseJacobian(v).transpose() * y);
-    };
-    const Eigen::MatrixXd hess_fd = NumericalJacobian(lagrangian_gradient, z);
-    const Eigen::MatrixXd H = eval.DenseHessian(z, sigma, y);
+    const Eigen::MatrixXd& hess_fd = fd.hessian;
+    const Eigen::MatrixXd H = eval.DenseHessian(z, 0.7, fd.y);
     // Relative to the entry: the slack curvature σ_f w₂ = 7000 carries ~1e-6 of round-off.
     EXPECT_LT(((H - hess_fd).array().abs() / hess_fd.array().abs().max(1.0)).maxCoeff(), 1e-7);
     EXPECT_LT((hess_fd - hess_fd.transpose()).cwiseAbs().maxCoeff(), 1e-6);
@@ -270,7 +208,7 @@ TEST(RiskObcaIpoptSolverTest, ZeroSamplesGiveTheDeterministicAndTheCentralizedSo
     const RiskObcaSummary summary = solver.Solve(problem, options, &solution);
     ASSERT_TRUE(summary.ok()) << summary.BriefReport();
     EXPECT_LT(summary.constraint_violation, 1e-6);
-    std::printf("%-13s %s\n", Name(type), summary.BriefReport().c_str());
+    std::printf("%-13s %s\n", Name(type).c_str(), summary.BriefReport().c_str());
     solutions.push_back(solution);
   }
   // The keep-outs are active somewhere (else the check would be empty).
@@ -296,13 +234,11 @@ TEST(RiskObcaIpoptSolverTest, ZeroSamplesGiveTheDeterministicAndTheCentralizedSo
   ObcaNlpAgent agent;
   agent.qp = det.qp;
   for (const RiskKeepOut& k : det.keep_outs) {
-    ObcaAvoidance av;
-    av.shape = k.shape;
-    av.offsets = k.centers;
-    av.d_min = k.d_min;
-    av.slack_l2 = k.slack_l2;
-    av.slack_l1 = k.slack_l1;
-    agent.avoid.push_back(av);
+    agent.avoid.push_back({.shape = k.shape,
+                           .offsets = k.centers,
+                           .d_min = k.d_min,
+                           .slack_l2 = k.slack_l2,
+                           .slack_l1 = k.slack_l1});
   }
   central.agents.push_back(agent);
   ObcaIpoptSolver obca;
@@ -347,7 +283,7 @@ TEST(RiskObcaIpoptSolverTest, HalfSpaceObstacleMatchesTheClosedFormTightening) {
   const std::vector<std::vector<Vec3>> samples(n_h, errors);
   for (RiskType type : {RiskType::kCvar, RiskType::kDrCvar, RiskType::kChance}) {
     for (double alpha : {0.05, 0.25}) {
-      SCOPED_TRACE(std::string(Name(type)) + " alpha " + std::to_string(alpha));
+      SCOPED_TRACE(Name(type) + " alpha " + std::to_string(alpha));
       RiskObcaProblem problem;
       problem.qp = FireflyQp(n_h, Vec3(0.9, 0, 0), Vec3(-3, 0, 0));
       problem.qp.x0[kVx] = -0.5;
@@ -408,7 +344,7 @@ TEST(RiskObcaIpoptSolverTest, HalfSpaceObstacleMatchesTheClosedFormTightening) {
       }
       EXPECT_GE(active, 3);  // it touches the wall, bounces off (attitude dynamics), returns
       std::printf("%-8s alpha %.2f: %d of %d stages at the closed-form wall offset, %s\n",
-                  Name(type), alpha, active, n_h, summary.BriefReport().c_str());
+                  Name(type).c_str(), alpha, active, n_h, summary.BriefReport().c_str());
     }
   }
 }
@@ -445,8 +381,8 @@ TEST(RiskObcaIpoptSolverTest, NoisyBoxClearanceGrowsWithTheRiskAversion) {
       *max_loss = std::max(*max_loss, solution.groups[0][l - 1].max_sample_loss);
       EXPECT_LT(solution.groups[0][l - 1].slack, 1e-6);
     }
-    std::printf("%-13s theta %.4f: clearance %.4f m, max sample loss %+.4f m, %s\n", Name(type),
-                theta, c, *max_loss, summary.BriefReport().c_str());
+    std::printf("%-13s theta %.4f: clearance %.4f m, max sample loss %+.4f m, %s\n",
+                Name(type).c_str(), theta, c, *max_loss, summary.BriefReport().c_str());
     return c;
   };
   double loss = 0.0;

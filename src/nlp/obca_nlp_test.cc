@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "obca_nlp_test_util.h"
 #include "swarmpc/common/finite_difference.h"
 
 namespace swarmpc {
@@ -28,35 +29,7 @@ ObcaNlpProblem SmallProblem(bool joint, int n_h = 3) {
   auto prism = std::make_shared<const Polytope>(Polytope::Prism(8, 0.5, 1.0, Vec3::Zero()));
   for (int i = 0; i < 2; ++i) {
     ObcaNlpAgent agent;
-    agent.qp.Resize(n_h, kNx, kNu, 0);
-    for (int k = 0; k <= n_h; ++k) {
-      OcpQpStage& st = agent.qp.stages[static_cast<size_t>(k)];
-      // Well scaled (objective of order 10) so that IPOPT's forward differences are accurate.
-      Eigen::MatrixXd q = 0.3 * Eigen::MatrixXd::Random(kNx, kNx);
-      st.Q = k == 0 ? Eigen::MatrixXd::Zero(kNx, kNx)
-                    : Eigen::MatrixXd(q * q.transpose() + Eigen::MatrixXd::Identity(kNx, kNx));
-      st.q = 0.3 * Eigen::VectorXd::Random(kNx);
-      if (k < n_h) {
-        st.A = Eigen::MatrixXd::Identity(kNx, kNx) + 0.1 * Eigen::MatrixXd::Random(kNx, kNx);
-        st.B = 0.3 * Eigen::MatrixXd::Random(kNx, kNu);
-        st.c = 0.1 * Eigen::VectorXd::Random(kNx);
-        st.R = Eigen::VectorXd::Constant(kNu, 2.0).asDiagonal();
-        st.r = Eigen::VectorXd::Random(kNu);
-        st.u_lo = Eigen::VectorXd::Constant(kNu, -3);
-        st.u_hi = Eigen::VectorXd::Constant(kNu, 3);
-      }
-      if (k > 0) {
-        st.x_lo = Eigen::VectorXd::Constant(kNx, -10);
-        st.x_hi = Eigen::VectorXd::Constant(kNx, 10);
-        st.x_hi[5] = kInf;  // one-sided
-        st.x_lo[7] = -kInf;
-        st.x_soft_l2 = Eigen::VectorXd::Constant(kNx, 100);
-        st.x_soft_l1 = Eigen::VectorXd::Constant(kNx, 10);
-        st.x_soft_l2[3] = 0;  // hard
-        st.x_soft_l1[3] = 0;
-      }
-    }
-    agent.qp.x0 = 0.3 * Eigen::VectorXd::Random(kNx);
+    agent.qp = testing::RandomWellScaledQp(n_h);
     ObcaAvoidance obstacle;
     obstacle.shape = box;
     obstacle.offsets.assign(static_cast<size_t>(n_h), Vec3::Zero());
@@ -85,34 +58,15 @@ TEST(ObcaNlpEvaluatorTest, DerivativesMatchFiniteDifferences) {
     std::string error;
     ASSERT_TRUE(problem.IsValid(&error)) << error;
     const ObcaNlpEvaluator eval(problem);
-    const int n = eval.num_variables();
-    const int m = eval.num_constraints();
-    ASSERT_GT(n, 100);
-    std::mt19937 rng(11);
-    std::uniform_real_distribution<double> u(0.1, 1.5);
-    Eigen::VectorXd z(n);
-    for (int i = 0; i < n; ++i) z[i] = u(rng);
-    Eigen::VectorXd y(m);
-    for (int i = 0; i < m; ++i) y[i] = u(rng) - 0.8;
-
-    const Eigen::MatrixXd grad_fd = NumericalJacobian(
-        [&](const Eigen::VectorXd& v) { return Eigen::VectorXd::Constant(1, eval.Objective(v)); },
-        z);
-    EXPECT_LT(MaxAbsDiff(eval.Gradient(z).transpose(), grad_fd), 1e-5);
-
-    const Eigen::MatrixXd jac_fd =
-        NumericalJacobian([&](const Eigen::VectorXd& v) { return eval.Constraints(v); }, z);
-    EXPECT_LT(MaxAbsDiff(eval.DenseJacobian(z), jac_fd), 1e-6);
+    ASSERT_GT(eval.num_variables(), 100);
+    const testing::NumericalDerivatives fd = testing::NumericalDerivativesAtRandomPoint(eval, 0.7);
+    const Eigen::VectorXd& z = fd.z;
+    EXPECT_LT(MaxAbsDiff(eval.Gradient(z).transpose(), fd.gradient), 1e-5);
+    EXPECT_LT(MaxAbsDiff(eval.DenseJacobian(z), fd.jacobian), 1e-6);
     // The structure covers every nonzero (entries outside it would be lost silently).
     const Eigen::MatrixXd J = eval.DenseJacobian(z);
-    EXPECT_EQ((J.array() != 0).count(), (jac_fd.array().abs() > 1e-9).count());
-
-    const double sigma = 0.7;
-    auto lagrangian_gradient = [&](const Eigen::VectorXd& v) {
-      return Eigen::VectorXd(sigma * eval.Gradient(v) + eval.DenseJacobian(v).transpose() * y);
-    };
-    const Eigen::MatrixXd hess_fd = NumericalJacobian(lagrangian_gradient, z);
-    EXPECT_LT(MaxAbsDiff(eval.DenseHessian(z, sigma, y), hess_fd), 1e-6);
+    EXPECT_EQ((J.array() != 0).count(), (fd.jacobian.array().abs() > 1e-9).count());
+    EXPECT_LT(MaxAbsDiff(eval.DenseHessian(z, 0.7, fd.y), fd.hessian), 1e-6);
     // Lower triangle only, no duplicates.
     std::set<std::pair<int, int>> seen;
     for (size_t e = 0; e < eval.hessian_rows().size(); ++e) {

@@ -26,15 +26,14 @@ TEST(IpoptQpSolverTest, RandomInequalityProblemsSatisfyKktAndBeatPerturbations) 
   int feasible_perturbations = 0;
   int instances = 0;
   for (int trial = 0; trial < 240; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = trial % 9;
-    o.nx = 1 + (trial / 9) % 6;
-    o.nu = 1 + trial % 3;
-    o.ng = trial % 4;
-    o.vary_sizes = trial % 5 == 4;
-    o.soft_probability = trial % 3 == 0 ? 0.3 : 0.0;
-    o.equality_probability = trial % 7 == 0 ? 0.3 : 0.0;
-    o.fixed_input_probability = trial % 11 == 0 ? 0.3 : 0.0;
+    const testing::RandomOcpQpOptions o{.horizon = trial % 9,
+                                        .nx = 1 + (trial / 9) % 6,
+                                        .nu = 1 + trial % 3,
+                                        .ng = trial % 4,
+                                        .vary_sizes = trial % 5 == 4,
+                                        .soft_probability = trial % 3 == 0 ? 0.3 : 0.0,
+                                        .equality_probability = trial % 7 == 0 ? 0.3 : 0.0,
+                                        .fixed_input_probability = trial % 11 == 0 ? 0.3 : 0.0};
     const OcpQp qp = testing::RandomOcpQp(o, rng);
     OcpQpSolution sol;
     const QpSummary summary = solver.Solve(qp, Cold(), &sol);
@@ -69,10 +68,9 @@ TEST(IpoptQpSolverTest, TinyProblemsMatchActiveSetEnumeration) {
     o.soft_probability = trial % 3 == 0 ? 0.4 : 0.0;  // including l1-only rows
     o.equality_probability = trial % 5 == 0 ? 0.5 : 0.0;
     const OcpQp qp = testing::RandomOcpQp(o, rng);
-    const testing::DenseQp dense = testing::BuildDenseQp(qp);
-    const testing::DenseSolution ref_dense = testing::SolveByEnumeration(dense);
-    ASSERT_TRUE(ref_dense.ok) << "trial " << trial;
-    const OcpQpSolution ref = testing::ToOcpQpSolution(qp, dense, ref_dense);
+    const testing::DenseReference reference = testing::EnumerationReference(qp);
+    ASSERT_TRUE(reference.ok()) << "trial " << trial;
+    const OcpQpSolution& ref = reference.solution;
     ASSERT_LT(ComputeKktResiduals(qp, ref).MaxRelative(), 1e-11);
 
     OcpQpSolution sol;
@@ -92,23 +90,26 @@ TEST(IpoptQpSolverTest, MediumProblemsMatchPrimalActiveSet) {
   IpoptQpSolver solver;
   int iterations = 0;
   for (int trial = 0; trial < 60; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = 1 + trial % 8;
-    o.nx = 1 + (trial / 8) % 6;
-    o.nu = 1 + trial % 3;
-    o.ng = trial % 3;
-    o.vary_sizes = trial % 4 == 3;
-    o.soft_probability = trial % 3 == 0 ? 0.3 : 0.0;
-    o.l1_only_probability = 0.0;  // the active-set reference needs w_l2 > 0
-    o.equality_probability = trial % 5 == 0 ? 0.3 : 0.0;
-    o.fixed_input_probability = trial % 7 == 0 ? 0.3 : 0.0;
+    const testing::RandomOcpQpOptions o{
+        .horizon = 1 + trial % 8,
+        .nx = 1 + (trial / 8) % 6,
+        .nu = 1 + trial % 3,
+        .ng = trial % 3,
+        .vary_sizes = trial % 4 == 3,
+        .soft_probability = trial % 3 == 0 ? 0.3 : 0.0,
+        .equality_probability = trial % 5 == 0 ? 0.3 : 0.0,
+        .fixed_input_probability = trial % 7 == 0 ? 0.3 : 0.0,
+        .l1_only_probability = 0.0,  // the active-set reference needs w_l2 > 0
+    };
     OcpQpSolution start;
     const OcpQp qp = testing::RandomOcpQp(o, rng, &start);
-    const testing::DenseQp dense = testing::BuildDenseQp(qp);
-    const testing::DenseSolution ref_dense =
-        testing::SolvePrimalActiveSet(dense, testing::DensePoint(qp, dense, start.x, start.u));
-    ASSERT_TRUE(ref_dense.ok) << "trial " << trial;
-    const OcpQpSolution ref = testing::ToOcpQpSolution(qp, dense, ref_dense);
+    const testing::DenseReference reference =
+        testing::SolveDense(qp, [&](const testing::DenseQp& dense) {
+          return testing::SolvePrimalActiveSet(dense,
+                                               testing::DensePoint(qp, dense, start.x, start.u));
+        });
+    ASSERT_TRUE(reference.ok()) << "trial " << trial;
+    const OcpQpSolution& ref = reference.solution;
     ASSERT_LT(ComputeKktResiduals(qp, ref).MaxRelative(), 1e-10) << "trial " << trial;
 
     OcpQpSolution sol;
@@ -130,12 +131,11 @@ TEST(IpoptQpSolverTest, MehrotraAgreesWithPlainInteriorPoint) {
   IpoptQpSolver plain;
   IpoptQpSolver mehrotra(IpoptQpSolverSettings{.mehrotra_algorithm = true});
   for (int trial = 0; trial < 60; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = 2 + trial % 7;
-    o.nx = 1 + trial % 6;
-    o.nu = 1 + trial % 3;
-    o.ng = trial % 3;
-    o.soft_probability = trial % 2 == 0 ? 0.3 : 0.0;
+    const testing::RandomOcpQpOptions o{.horizon = 2 + trial % 7,
+                                        .nx = 1 + trial % 6,
+                                        .nu = 1 + trial % 3,
+                                        .ng = trial % 3,
+                                        .soft_probability = trial % 2 == 0 ? 0.3 : 0.0};
     const OcpQp qp = testing::RandomOcpQp(o, rng);
     OcpQpSolution a, b;
     const QpSummary sa = plain.Solve(qp, Tight(), &a);
@@ -149,37 +149,9 @@ TEST(IpoptQpSolverTest, MehrotraAgreesWithPlainInteriorPoint) {
 }
 
 TEST(IpoptQpSolverTest, WarmStartNeedsNoMoreIterationsOnPerturbedProblem) {
-  std::mt19937 rng(6);
-  std::normal_distribution<double> normal(0.0, 1.0);
   IpoptQpSolver solver;
-  int cold_total = 0;
-  int warm_total = 0;
-  for (int trial = 0; trial < 30; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = 2 + trial % 10;
-    o.nx = 1 + trial % 6;
-    o.nu = 1 + trial % 3;
-    o.ng = trial % 2;
-    o.soft_probability = trial % 3 == 0 ? 0.3 : 0.0;
-    const OcpQp qp = testing::RandomOcpQp(o, rng);
-    OcpQpSolution previous;
-    ASSERT_TRUE(solver.Solve(qp, Cold(), &previous).ok());
-    OcpQp perturbed = qp;
-    for (int i = 0; i < perturbed.x0.size(); ++i) perturbed.x0[i] += 1e-3 * normal(rng);
-
-    OcpQpSolution cold;
-    const QpSummary sc = solver.Solve(perturbed, Cold(), &cold);
-    OcpQpSolution warm = previous;
-    const QpSummary sw = solver.Solve(perturbed, QpSolverOptions{}, &warm);
-    ASSERT_TRUE(sc.ok()) << sc.BriefReport();
-    ASSERT_TRUE(sw.ok()) << sw.BriefReport();
-    EXPECT_LE(sw.iterations, sc.iterations) << "trial " << trial;
-    cold_total += sc.iterations;
-    warm_total += sw.iterations;
-    EXPECT_LT(ComputeKktResiduals(perturbed, warm).MaxRelative(), 1e-8);
-    EXPECT_LE(MaxAbsDiff(warm.u, cold.u), 1e-6 * Scale(cold.u)) << "trial " << trial;
-  }
-  EXPECT_LT(warm_total * 2, cold_total);  // measured: about 4 vs 15 per solve
+  const WarmStartTotals totals = RunWarmStartTrials(solver, 1e-6, /*warm_never_slower=*/true);
+  EXPECT_LT(totals.warm * 2, totals.cold);  // measured: about 4 vs 15 per solve
 }
 
 TEST(IpoptQpSolverTest, NeverPrints) {
@@ -204,11 +176,7 @@ TEST(IpoptQpSolverTest, ParallelInstancesAgreeWithSequentialSolves) {
   std::mt19937 rng(9);
   std::vector<OcpQp> problems;
   for (int i = 0; i < 8; ++i) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = 6;
-    o.nx = 3;
-    o.nu = 2;
-    o.ng = 1;
+    const testing::RandomOcpQpOptions o{.horizon = 6, .nx = 3, .nu = 2, .ng = 1};
     problems.push_back(testing::RandomOcpQp(o, rng));
   }
   std::vector<OcpQpSolution> sequential(problems.size()), parallel(problems.size());
@@ -237,12 +205,7 @@ TEST(IpoptQpSolverTest, FireflyLikeQpWithBoxes) {
   // nx 12, nu 4, N 20, state and input boxes: the size of one drone's linear MPC.
   std::mt19937 rng(10);
   std::normal_distribution<double> normal(0.0, 1.0);
-  testing::RandomOcpQpOptions o;
-  o.horizon = 20;
-  o.nx = 12;
-  o.nu = 4;
-  o.ng = 0;
-  o.margin = 2.0;
+  const testing::RandomOcpQpOptions o{.horizon = 20, .nx = 12, .nu = 4, .ng = 0, .margin = 2.0};
   IpoptQpSolver solver;
   double cold_time = 0.0, warm_time = 0.0;
   int cold_iterations = 0, warm_iterations = 0;
@@ -254,7 +217,7 @@ TEST(IpoptQpSolverTest, FireflyLikeQpWithBoxes) {
     ASSERT_TRUE(cold.ok()) << cold.BriefReport();
     EXPECT_LT(ComputeKktResiduals(qp, sol).MaxRelative(), 1e-8);
     OcpQp next = qp;
-    for (int j = 0; j < next.x0.size(); ++j) next.x0[j] += 1e-3 * normal(rng);
+    PerturbX0(1e-3, normal, rng, &next);
     const QpSummary warm = solver.Solve(next, QpSolverOptions{}, &sol);
     ASSERT_TRUE(warm.ok()) << warm.BriefReport();
     EXPECT_LT(ComputeKktResiduals(next, sol).MaxRelative(), 1e-8);

@@ -21,11 +21,16 @@ using namespace swarmpc::testing;  // NOLINT: shared test helpers
 
 class QpBackendContractTest : public ::testing::TestWithParam<std::string> {
  protected:
+  void SetUp() override {
+    backend_ = Make();
+    ASSERT_NE(backend_, nullptr);
+  }
   std::unique_ptr<QpSolver> Make() const {
     std::unique_ptr<QpSolver> solver = MakeQpSolver(GetParam());
     EXPECT_NE(solver, nullptr) << GetParam();
     return solver;
   }
+  std::unique_ptr<QpSolver> backend_;  ///< a fresh solver of the backend under test
 };
 
 TEST_P(QpBackendContractTest, EqualityOnlyProblemsMatchDenseKkt) {
@@ -36,21 +41,12 @@ TEST_P(QpBackendContractTest, EqualityOnlyProblemsMatchDenseKkt) {
   const double tol = riccati ? 1e-8 : 1e-9;
   const int max_iterations = riccati ? 1 : 2;
   std::mt19937 rng(1);
-  const std::unique_ptr<QpSolver> backend = Make();
-  QpSolver& solver = *backend;
+  QpSolver& solver = *backend_;
   for (int trial = 0; trial < 60; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = trial % 9;
-    o.nx = 1 + trial % 6;
-    o.nu = 1 + trial % 3;
-    o.ng = 0;
-    o.vary_sizes = trial % 4 == 3;
-    o.state_bounds = o.input_bounds = false;
-    const OcpQp qp = testing::RandomOcpQp(o, rng);
-    const testing::DenseQp dense = testing::BuildDenseQp(qp);
-    const testing::DenseSolution ref_dense = testing::SolveEqualityConstrained(dense);
-    ASSERT_TRUE(ref_dense.ok);
-    const OcpQpSolution ref = testing::ToOcpQpSolution(qp, dense, ref_dense);
+    const OcpQp qp = testing::RandomOcpQp(testing::EqualityOnlyOptions(trial, trial % 4 == 3), rng);
+    const testing::DenseReference reference = testing::EqualityConstrainedReference(qp);
+    ASSERT_TRUE(reference.ok());
+    const OcpQpSolution& ref = reference.solution;
 
     OcpQpSolution sol;
     const QpSummary summary = solver.Solve(qp, Cold(), &sol);
@@ -68,8 +64,7 @@ TEST_P(QpBackendContractTest, EqualityOnlyProblemsMatchDenseKkt) {
 }
 
 TEST_P(QpBackendContractTest, HardInfeasibleIsReportedAndSoftVersionPaysSlack) {
-  const std::unique_ptr<QpSolver> backend = Make();
-  QpSolver& solver = *backend;
+  QpSolver& solver = *backend_;
   OcpQpSolution sol;
   const QpSummary hard = solver.Solve(UnreachableTarget(false), Cold(), &sol);
   EXPECT_EQ(hard.status, QpStatus::kInfeasible) << hard.BriefReport();
@@ -90,8 +85,7 @@ TEST_P(QpBackendContractTest, HardInfeasibleIsReportedAndSoftVersionPaysSlack) {
 }
 
 TEST_P(QpBackendContractTest, HorizonZeroIsAConstant) {
-  const std::unique_ptr<QpSolver> backend = Make();
-  QpSolver& solver = *backend;
+  QpSolver& solver = *backend_;
   OcpQp qp;
   qp.Resize(0, 3, 0, 1);
   qp.x0 << 1.0, -2.0, 0.5;
@@ -182,8 +176,7 @@ TEST_P(QpBackendContractTest, AutonomousFirstStageWithConstantRows) {
   s2.d_hi.resize(0);
   std::string error;
   ASSERT_TRUE(qp.IsValid(&error)) << error;
-  const std::unique_ptr<QpSolver> backend = Make();
-  QpSolver& solver = *backend;
+  QpSolver& solver = *backend_;
   OcpQpSolution sol;
   const QpSummary s = solver.Solve(qp, Cold(), &sol);
   ASSERT_TRUE(s.ok()) << s.BriefReport();
@@ -200,13 +193,9 @@ TEST_P(QpBackendContractTest, AutonomousFirstStageWithConstantRows) {
 
 TEST_P(QpBackendContractTest, WarmStartFallsBackToThePreviousSolution) {
   std::mt19937 rng(7);
-  testing::RandomOcpQpOptions o;
-  o.horizon = 10;
-  o.nx = 4;
-  o.nu = 2;
+  const testing::RandomOcpQpOptions o{.horizon = 10, .nx = 4, .nu = 2};
   const OcpQp qp = testing::RandomOcpQp(o, rng);
-  const std::unique_ptr<QpSolver> backend = Make();
-  QpSolver& solver = *backend;
+  QpSolver& solver = *backend_;
   OcpQpSolution first;
   const QpSummary cold = solver.Solve(qp, Cold(), &first);
   ASSERT_TRUE(cold.ok());
@@ -219,19 +208,19 @@ TEST_P(QpBackendContractTest, WarmStartFallsBackToThePreviousSolution) {
 
 TEST_P(QpBackendContractTest, DoubleIntegratorTrackingSaturatesInputs) {
   const OcpQp qp = DoubleIntegratorTracking();
-  const std::unique_ptr<QpSolver> backend = Make();
-  QpSolver& solver = *backend;
+  QpSolver& solver = *backend_;
   OcpQpSolution sol;
   const QpSummary s = solver.Solve(qp, Cold(), &sol);
   ASSERT_TRUE(s.ok()) << s.BriefReport();
   EXPECT_LT(ComputeKktResiduals(qp, sol).MaxRelative(), 1e-8);
 
   // Independent reference: primal active set from rest (u = 0 is feasible).
-  const testing::DenseQp dense = testing::BuildDenseQp(qp);
-  const testing::DenseSolution ref_dense =
-      testing::SolvePrimalActiveSet(dense, Eigen::VectorXd::Zero(dense.n()));
-  ASSERT_TRUE(ref_dense.ok);
-  const OcpQpSolution ref = testing::ToOcpQpSolution(qp, dense, ref_dense);
+  const testing::DenseReference reference =
+      testing::SolveDense(qp, [](const testing::DenseQp& dense) {
+        return testing::SolvePrimalActiveSet(dense, Eigen::VectorXd::Zero(dense.n()));
+      });
+  ASSERT_TRUE(reference.ok());
+  const OcpQpSolution& ref = reference.solution;
   ASSERT_LT(ComputeKktResiduals(qp, ref).MaxRelative(), 1e-11);
   EXPECT_LE(MaxAbsDiff(sol.u, ref.u), 1e-6 * Scale(ref.u));
   EXPECT_LE(MaxAbsDiff(sol.x, ref.x), 1e-6 * Scale(ref.x));
@@ -254,8 +243,7 @@ TEST_P(QpBackendContractTest, DoubleIntegratorTrackingSaturatesInputs) {
 
 TEST_P(QpBackendContractTest, IterationLimitAndTimeBudgetAreResults) {
   const OcpQp qp = DoubleIntegratorTracking();
-  const std::unique_ptr<QpSolver> backend = Make();
-  QpSolver& solver = *backend;
+  QpSolver& solver = *backend_;
   OcpQpSolution sol;
   QpSolverOptions o = Cold();
   o.max_iterations = 2;
@@ -276,8 +264,7 @@ TEST_P(QpBackendContractTest, IterationLimitAndTimeBudgetAreResults) {
 }
 
 TEST_P(QpBackendContractTest, BadInputIsAResultNotAnException) {
-  const std::unique_ptr<QpSolver> backend = Make();
-  QpSolver& solver = *backend;
+  QpSolver& solver = *backend_;
   OcpQp qp = DoubleIntegratorTracking();
   qp.stages[3].B.resize(3, 1);
   OcpQpSolution sol;
@@ -303,15 +290,13 @@ TEST_P(QpBackendContractTest, BadInputIsAResultNotAnException) {
 
 TEST_P(QpBackendContractTest, OneSolverHandlesChangingSizesAndPatterns) {
   std::mt19937 rng(8);
-  const std::unique_ptr<QpSolver> shared_backend = Make();
-  QpSolver& shared = *shared_backend;
+  QpSolver& shared = *backend_;
   for (int trial = 0; trial < 30; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = trial % 4 == 0 ? 3 : 1 + trial % 7;
-    o.nx = trial % 4 == 0 ? 2 : 1 + trial % 5;
-    o.nu = 1 + trial % 2;
-    o.ng = trial % 3;
-    o.soft_probability = trial % 2 ? 0.4 : 0.0;
+    const testing::RandomOcpQpOptions o{.horizon = trial % 4 == 0 ? 3 : 1 + trial % 7,
+                                        .nx = trial % 4 == 0 ? 2 : 1 + trial % 5,
+                                        .nu = 1 + trial % 2,
+                                        .ng = trial % 3,
+                                        .soft_probability = trial % 2 ? 0.4 : 0.0};
     const OcpQp qp = testing::RandomOcpQp(o, rng);
     OcpQpSolution a, b;
     const QpSummary sa = shared.Solve(qp, QpSolverOptions{}, &a);  // may warm start

@@ -31,18 +31,19 @@ using namespace swarmpc::testing;  // NOLINT: shared test helpers
 
 /// Random instances of varied sizes and kinds: the test set of the comparison with IPOPT.
 testing::RandomOcpQpOptions VariedOptions(int trial) {
-  testing::RandomOcpQpOptions o;
-  o.horizon = 1 + trial % 12;
-  o.nx = 1 + trial % 7;
-  o.nu = 1 + trial % 4;
-  o.ng = trial % 4;
-  o.vary_sizes = trial % 3 == 1;
-  o.state_bounds = trial % 5 != 4;
-  o.input_bounds = trial % 7 != 6;
-  o.soft_probability = trial % 4 == 0 ? 0.0 : 0.15 * (trial % 4);
-  o.equality_probability = trial % 6 == 2 ? 0.3 : 0.0;
-  o.fixed_input_probability = trial % 8 == 5 ? 0.3 : 0.0;
-  o.margin = trial % 2 == 0 ? 0.5 : 0.05;  // small margins: many active bounds
+  const testing::RandomOcpQpOptions o{
+      .horizon = 1 + trial % 12,
+      .nx = 1 + trial % 7,
+      .nu = 1 + trial % 4,
+      .ng = trial % 4,
+      .vary_sizes = trial % 3 == 1,
+      .state_bounds = trial % 5 != 4,
+      .input_bounds = trial % 7 != 6,
+      .soft_probability = trial % 4 == 0 ? 0.0 : 0.15 * (trial % 4),
+      .equality_probability = trial % 6 == 2 ? 0.3 : 0.0,
+      .fixed_input_probability = trial % 8 == 5 ? 0.3 : 0.0,
+      .margin = trial % 2 == 0 ? 0.5 : 0.05,  // small margins: many active bounds
+  };
   return o;
 }
 
@@ -138,17 +139,12 @@ TEST(RiccatiQpSolverTest, TinyProblemsMatchActiveSetEnumeration) {
   std::mt19937 rng(3);
   RiccatiQpSolver solver;
   for (int trial = 0; trial < 80; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = 1 + trial % 3;
-    o.nx = 1 + trial % 2;
-    o.nu = 1;
-    o.ng = trial % 2;
-    o.margin = 0.1;
+    const testing::RandomOcpQpOptions o{
+        .horizon = 1 + trial % 3, .nx = 1 + trial % 2, .nu = 1, .ng = trial % 2, .margin = 0.1};
     const OcpQp qp = testing::RandomOcpQp(o, rng);
-    const testing::DenseQp dense = testing::BuildDenseQp(qp);
-    const testing::DenseSolution ref_dense = testing::SolveByEnumeration(dense);
-    ASSERT_TRUE(ref_dense.ok) << "trial " << trial;
-    const OcpQpSolution ref = testing::ToOcpQpSolution(qp, dense, ref_dense);
+    const testing::DenseReference reference = testing::EnumerationReference(qp);
+    ASSERT_TRUE(reference.ok()) << "trial " << trial;
+    const OcpQpSolution& ref = reference.solution;
     OcpQpSolution sol;
     const QpSummary s = solver.Solve(qp, Tight(), &sol);
     ASSERT_TRUE(s.ok()) << "trial " << trial << ": " << s.BriefReport();
@@ -179,14 +175,15 @@ TEST(RiccatiQpSolverTest, DegenerateProblems) {
   RiccatiQpSolver riccati;
   IpoptQpSolver ipopt;
   for (int trial = 0; trial < 40; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = 2 + trial % 8;
-    o.nx = 2 + trial % 4;
-    o.nu = 1 + trial % 3;
-    o.ng = 2;
-    o.margin = 1e-3;  // the reference trajectory sits (almost) on its bounds
-    o.bound_probability = 1.0;
-    o.linear_cost_scale = 10.0;
+    const testing::RandomOcpQpOptions o{
+        .horizon = 2 + trial % 8,
+        .nx = 2 + trial % 4,
+        .nu = 1 + trial % 3,
+        .ng = 2,
+        .bound_probability = 1.0,
+        .margin = 1e-3,  // the reference trajectory sits (almost) on its bounds
+        .linear_cost_scale = 10.0,
+    };
     OcpQp qp = testing::RandomOcpQp(o, rng);
     // Redundant rows: duplicate each stage's first general row (same bounds) and add a row
     // implied by the input box.
@@ -232,11 +229,8 @@ TEST(RiccatiQpSolverTest, RandomInfeasibleProblemsAreDetected) {
   RiccatiQpSolver solver;
   IpoptQpSolver ipopt;
   for (int trial = 0; trial < 30; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = 2 + trial % 6;
-    o.nx = 1 + trial % 4;
-    o.nu = 1 + trial % 2;
-    o.ng = 1;
+    const testing::RandomOcpQpOptions o{
+        .horizon = 2 + trial % 6, .nx = 1 + trial % 4, .nu = 1 + trial % 2, .ng = 1};
     OcpQp qp = testing::RandomOcpQp(o, rng);
     OcpQpStage& st = qp.stages[static_cast<size_t>(trial % qp.horizon())];
     st.u_lo[0] = -1.0;
@@ -256,35 +250,11 @@ TEST(RiccatiQpSolverTest, RandomInfeasibleProblemsAreDetected) {
 }
 
 TEST(RiccatiQpSolverTest, WarmStartCutsIterationsOnPerturbedProblems) {
-  std::mt19937 rng(6);
-  std::normal_distribution<double> normal(0.0, 1.0);
   RiccatiQpSolver solver;
-  int cold_total = 0, warm_total = 0;
-  for (int trial = 0; trial < 30; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = 2 + trial % 10;
-    o.nx = 1 + trial % 6;
-    o.nu = 1 + trial % 3;
-    o.ng = trial % 2;
-    o.soft_probability = trial % 3 == 0 ? 0.3 : 0.0;
-    const OcpQp qp = testing::RandomOcpQp(o, rng);
-    OcpQpSolution previous;
-    ASSERT_TRUE(solver.Solve(qp, Cold(), &previous).ok());
-    OcpQp perturbed = qp;
-    for (int i = 0; i < perturbed.x0.size(); ++i) perturbed.x0[i] += 1e-3 * normal(rng);
-    OcpQpSolution cold, warm = previous;
-    const QpSummary sc = solver.Solve(perturbed, Cold(), &cold);
-    const QpSummary sw = solver.Solve(perturbed, QpSolverOptions{}, &warm);
-    ASSERT_TRUE(sc.ok()) << sc.BriefReport();
-    ASSERT_TRUE(sw.ok()) << sw.BriefReport();
-    EXPECT_LT(ComputeKktResiduals(perturbed, warm).MaxRelative(), 1e-8);
-    EXPECT_LE(MaxAbsDiff(warm.u, cold.u), 1e-5 * Scale(cold.u)) << "trial " << trial;
-    cold_total += sc.iterations;
-    warm_total += sw.iterations;
-  }
-  EXPECT_LT(warm_total, cold_total);
-  RecordProperty("cold_iterations", std::to_string(cold_total / 30.0));
-  RecordProperty("warm_iterations", std::to_string(warm_total / 30.0));
+  const WarmStartTotals totals = RunWarmStartTrials(solver, 1e-5, /*warm_never_slower=*/false);
+  EXPECT_LT(totals.warm, totals.cold);
+  RecordProperty("cold_iterations", std::to_string(totals.cold / 30.0));
+  RecordProperty("warm_iterations", std::to_string(totals.warm / 30.0));
 }
 
 TEST(RiccatiQpSolverTest, NonConvexInputBlockIsReportedNotACrash) {
@@ -395,13 +365,12 @@ TEST(RiccatiQpSolverTest, BaselineAndAvx2KernelsAgree) {
   int compared = 0;
   for (const auto& [nx, nu] : {std::pair{12, 4}, std::pair{6, 3}}) {
     for (int trial = 0; trial < 12; ++trial) {
-      testing::RandomOcpQpOptions o;
-      o.horizon = 5 + trial;
-      o.nx = nx;
-      o.nu = nu;
-      o.ng = trial % 3;
-      o.soft_probability = trial % 2 == 0 ? 0.3 : 0.0;
-      o.margin = trial % 2 == 0 ? 0.5 : 0.05;
+      const testing::RandomOcpQpOptions o{.horizon = 5 + trial,
+                                          .nx = nx,
+                                          .nu = nu,
+                                          .ng = trial % 3,
+                                          .soft_probability = trial % 2 == 0 ? 0.3 : 0.0,
+                                          .margin = trial % 2 == 0 ? 0.5 : 0.05};
       const OcpQp qp = testing::RandomOcpQp(o, rng);
       RiccatiQpSolver wide, baseline(baseline_settings);
       OcpQpSolution a, b;

@@ -247,6 +247,20 @@ inline bool SolveEqp(const DenseQp& d, const std::vector<int>& active, const Eig
 
 inline double Tol(double v) { return 1e-9 * (1.0 + std::abs(v)); }
 
+/// Marks `*s` solved at (z, ν) with multiplier lw[a] on row active[a] and 0 on the other of the
+/// `m` rows.
+inline void SetActiveSetSolution(const Eigen::VectorXd& z, const Eigen::VectorXd& nu, int m,
+                                 const std::vector<int>& active, const Eigen::VectorXd& lw,
+                                 DenseSolution* s) {
+  s->ok = true;
+  s->z = z;
+  s->nu = nu;
+  s->lambda = Eigen::VectorXd::Zero(m);
+  for (size_t a = 0; a < active.size(); ++a) {
+    s->lambda[active[a]] = lw[static_cast<Eigen::Index>(a)];
+  }
+}
+
 }  // namespace internal
 
 /// Exact solution of the equality-constrained part (inequality rows ignored).
@@ -307,13 +321,7 @@ inline DenseSolution SolveByEnumeration(const DenseQp& d, int max_systems = 2000
       if (sd == 1 && lw[static_cast<Eigen::Index>(a)] < -1e-9 * scale) return false;
       if (sd == -1 && lw[static_cast<Eigen::Index>(a)] > 1e-9 * scale) return false;
     }
-    best.ok = true;
-    best.z = z;
-    best.nu = nu;
-    best.lambda = Eigen::VectorXd::Zero(m);
-    for (size_t a = 0; a < active.size(); ++a) {
-      best.lambda[active[a]] = lw[static_cast<Eigen::Index>(a)];
-    }
+    internal::SetActiveSetSolution(z, nu, m, active, lw, &best);
     return true;
   };
   // Recursively choose `count` active rows among optional[from..] (with sides).
@@ -401,13 +409,7 @@ inline DenseSolution SolvePrimalActiveSet(const DenseQp& d, const Eigen::VectorX
         }
       }
       if (worst < 0) {
-        out.ok = true;
-        out.z = z;
-        out.nu = nu;
-        out.lambda = Eigen::VectorXd::Zero(m);
-        for (size_t a = 0; a < working.size(); ++a) {
-          out.lambda[working[a]] = lw[static_cast<Eigen::Index>(a)];
-        }
+        internal::SetActiveSetSolution(z, nu, m, working, lw, &out);
         return out;
       }
       side[static_cast<size_t>(working[static_cast<size_t>(worst)])] = 0;
@@ -532,6 +534,36 @@ inline OcpQpSolution ToOcpQpSolution(const OcpQp& qp, const DenseQp& d, const De
   }
   sol.objective = qp.Objective(sol.x, sol.u);
   return sol;
+}
+
+/// A dense reference solution of an OcpQp: its dense form, the dense solution and, when that
+/// is ok, the same in the OcpQpSolution convention.
+struct DenseReference {
+  DenseQp dense;
+  DenseSolution dense_solution;
+  OcpQpSolution solution;  ///< empty unless dense_solution.ok
+  bool ok() const { return dense_solution.ok; }
+};
+
+/// Solves `qp` in dense form with `solve` (a function of the DenseQp returning a DenseSolution:
+/// SolveEqualityConstrained, SolveByEnumeration, or a lambda around SolvePrimalActiveSet).
+template <typename DenseSolver>
+DenseReference SolveDense(const OcpQp& qp, const DenseSolver& solve) {
+  DenseReference r;
+  r.dense = BuildDenseQp(qp);
+  r.dense_solution = solve(r.dense);
+  if (r.dense_solution.ok) r.solution = ToOcpQpSolution(qp, r.dense, r.dense_solution);
+  return r;
+}
+
+/// `SolveDense` with `SolveEqualityConstrained` (inequality rows ignored).
+inline DenseReference EqualityConstrainedReference(const OcpQp& qp) {
+  return SolveDense(qp, [](const DenseQp& d) { return SolveEqualityConstrained(d); });
+}
+
+/// `SolveDense` with `SolveByEnumeration` (small problems only).
+inline DenseReference EnumerationReference(const OcpQp& qp) {
+  return SolveDense(qp, [](const DenseQp& d) { return SolveByEnumeration(d); });
 }
 
 }  // namespace swarmpc::testing

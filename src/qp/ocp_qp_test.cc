@@ -15,15 +15,21 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-/// N = 1, nx = nu = 1: x1 = x0 + u, cost ½(u − 2)² = ½u² − 2u + 2 (constant dropped), u ≤ 1.
-/// Solution u = 1, x1 = x0 + 1, π0 = 0 (no cost on x1), λ_u = 1 (upper bound active).
-OcpQp ScalarProblem() {
+/// N = 1, nx = nu = 1: x1 = x0 + u from `x0`, cost ½u², no bounds.
+OcpQp ScalarIntegrator(double x0) {
   OcpQp qp;
   qp.Resize(1, 1, 1, 0);
-  qp.x0 << 0.5;
+  qp.x0 << x0;
   qp.stages[0].A << 1.0;
   qp.stages[0].B << 1.0;
   qp.stages[0].R << 1.0;
+  return qp;
+}
+
+/// N = 1, nx = nu = 1: x1 = x0 + u, cost ½(u − 2)² = ½u² − 2u + 2 (constant dropped), u ≤ 1.
+/// Solution u = 1, x1 = x0 + 1, π0 = 0 (no cost on x1), λ_u = 1 (upper bound active).
+OcpQp ScalarProblem() {
+  OcpQp qp = ScalarIntegrator(0.5);
   qp.stages[0].r << -2.0;
   qp.stages[0].u_hi << 1.0;
   return qp;
@@ -135,13 +141,8 @@ TEST(OcpQpTest, IsValidNamesTheOffendingField) {
 
 TEST(OcpQpTest, IsValidAcceptsStageVaryingSizes) {
   std::mt19937 rng(7);
-  testing::RandomOcpQpOptions o;
-  o.vary_sizes = true;
-  o.horizon = 6;
-  o.nx = 5;
-  o.nu = 3;
-  o.ng = 2;
-  o.soft_probability = 0.3;
+  const testing::RandomOcpQpOptions o{
+      .horizon = 6, .nx = 5, .nu = 3, .ng = 2, .vary_sizes = true, .soft_probability = 0.3};
   for (int i = 0; i < 20; ++i) {
     const OcpQp qp = testing::RandomOcpQp(o, rng);
     std::string error;
@@ -245,12 +246,7 @@ TEST(ComputeKktResidualsTest, DetectsEachKindOfViolation) {
 /// λ_x = w_l2 s + w_l1 = 3; stationarity in x1: −π0 + λ_x = 0 → π0 = 3; in u:
 /// u + π0 + λ_u = 0 → λ_u = −3 (lower bound active).
 TEST(ComputeKktResidualsTest, SoftStateBoundSlackOptimality) {
-  OcpQp qp;
-  qp.Resize(1, 1, 1, 0);
-  qp.x0 << 1.0;
-  qp.stages[0].A << 1.0;
-  qp.stages[0].B << 1.0;
-  qp.stages[0].R << 1.0;
+  OcpQp qp = ScalarIntegrator(1.0);
   qp.stages[0].u_lo << 0.0;
   qp.stages[0].u_hi << 1.0;
   qp.stages[1].x_hi << 0.0;
@@ -290,22 +286,15 @@ TEST(ComputeKktResidualsTest, SoftStateBoundSlackOptimality) {
 TEST(ComputeKktResidualsTest, DenseEqualityReferenceIsExact) {
   std::mt19937 rng(11);
   for (int trial = 0; trial < 40; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = trial % 9;
-    o.nx = 1 + trial % 6;
-    o.nu = 1 + trial % 3;
-    o.ng = 0;
-    o.vary_sizes = trial % 3 == 0;
-    o.state_bounds = o.input_bounds = false;
-    const OcpQp qp = testing::RandomOcpQp(o, rng);
-    const testing::DenseQp dense = testing::BuildDenseQp(qp);
-    const testing::DenseSolution ref = testing::SolveEqualityConstrained(dense);
-    ASSERT_TRUE(ref.ok);
-    const OcpQpSolution sol = testing::ToOcpQpSolution(qp, dense, ref);
+    const OcpQp qp = testing::RandomOcpQp(testing::EqualityOnlyOptions(trial, trial % 3 == 0), rng);
+    const testing::DenseReference reference = testing::EqualityConstrainedReference(qp);
+    ASSERT_TRUE(reference.ok());
+    const testing::DenseQp& dense = reference.dense;
+    const Eigen::VectorXd& z = reference.dense_solution.z;
+    const OcpQpSolution& sol = reference.solution;
     const OcpQpKkt kkt = ComputeKktResiduals(qp, sol);
     EXPECT_LT(kkt.MaxRelative(), 1e-12) << "trial " << trial;
-    EXPECT_NEAR(sol.objective,
-                0.5 * ref.z.dot(dense.H * ref.z) + dense.h.dot(ref.z) + dense.constant,
+    EXPECT_NEAR(sol.objective, 0.5 * z.dot(dense.H * z) + dense.h.dot(z) + dense.constant,
                 1e-10 * (1.0 + std::abs(sol.objective)));
   }
 }
@@ -314,19 +303,17 @@ TEST(ComputeKktResidualsTest, EnumerationReferenceIsExactWithInequalities) {
   std::mt19937 rng(12);
   int solved = 0;
   for (int trial = 0; trial < 40; ++trial) {
-    testing::RandomOcpQpOptions o;
-    o.horizon = 1 + trial % 3;
-    o.nx = 1 + trial % 2;
-    o.nu = 1;
-    o.ng = trial % 2;
-    o.soft_probability = trial % 3 == 0 ? 0.4 : 0.0;
-    o.equality_probability = trial % 5 == 0 ? 0.5 : 0.0;
+    const testing::RandomOcpQpOptions o{.horizon = 1 + trial % 3,
+                                        .nx = 1 + trial % 2,
+                                        .nu = 1,
+                                        .ng = trial % 2,
+                                        .soft_probability = trial % 3 == 0 ? 0.4 : 0.0,
+                                        .equality_probability = trial % 5 == 0 ? 0.5 : 0.0};
     const OcpQp qp = testing::RandomOcpQp(o, rng);
-    const testing::DenseQp dense = testing::BuildDenseQp(qp);
-    const testing::DenseSolution ref = testing::SolveByEnumeration(dense);
-    ASSERT_TRUE(ref.ok) << "trial " << trial;
+    const testing::DenseReference reference = testing::EnumerationReference(qp);
+    ASSERT_TRUE(reference.ok()) << "trial " << trial;
     ++solved;
-    const OcpQpSolution sol = testing::ToOcpQpSolution(qp, dense, ref);
+    const OcpQpSolution& sol = reference.solution;
     const OcpQpKkt kkt = ComputeKktResiduals(qp, sol);
     EXPECT_LT(kkt.MaxRelative(), 1e-11) << "trial " << trial;
     // Without reported slacks the referee uses the optimal ones: same result.

@@ -10,6 +10,7 @@
 #include <random>
 #include <vector>
 
+#include "random_ocp_qp_test_util.h"
 #include "swarmpc/qp/ocp_qp.h"
 #include "swarmpc/qp/qp_solver.h"
 
@@ -96,6 +97,59 @@ inline int CheckAgainstPerturbations(const OcpQp& qp, const OcpQpSolution& sol, 
     }
   }
   return feasible;
+}
+
+/// Moves every entry of `qp->x0` by `scale` times a draw of `normal`.
+inline void PerturbX0(double scale, std::normal_distribution<double>& normal, std::mt19937& rng,
+                      OcpQp* qp) {
+  for (int i = 0; i < qp->x0.size(); ++i) qp->x0[i] += scale * normal(rng);
+}
+
+/// Iterations summed over the re-solves of `RunWarmStartTrials`.
+struct WarmStartTotals {
+  int cold = 0;
+  int warm = 0;
+};
+
+/// The warm-start trials of a QP backend: 30 random problems from std::mt19937(6) (horizon
+/// 2..11, nx ≤ 6, nu ≤ 3, ng ≤ 1, soft rows in every third), each solved cold, then with x0
+/// moved by 1e-3 (normal) solved again cold and warm from the first solution. Expects both
+/// re-solves to succeed, the warm one to meet the KKT conditions to 1e-8 and to match the
+/// cold inputs to `u_tolerance` · Scale, and, when `warm_never_slower`, to take no more
+/// iterations than the cold one.
+inline WarmStartTotals RunWarmStartTrials(QpSolver& solver, double u_tolerance,
+                                          bool warm_never_slower) {
+  std::mt19937 rng(6);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  WarmStartTotals totals;
+  for (int trial = 0; trial < 30; ++trial) {
+    const RandomOcpQpOptions o{.horizon = 2 + trial % 10,
+                               .nx = 1 + trial % 6,
+                               .nu = 1 + trial % 3,
+                               .ng = trial % 2,
+                               .soft_probability = trial % 3 == 0 ? 0.3 : 0.0};
+    const OcpQp qp = RandomOcpQp(o, rng);
+    OcpQpSolution previous;
+    const QpSummary first = solver.Solve(qp, Cold(), &previous);
+    EXPECT_TRUE(first.ok()) << "trial " << trial << ": " << first.BriefReport();
+    if (!first.ok()) return totals;
+    OcpQp perturbed = qp;
+    PerturbX0(1e-3, normal, rng, &perturbed);
+    OcpQpSolution cold, warm = previous;
+    const QpSummary sc = solver.Solve(perturbed, Cold(), &cold);
+    const QpSummary sw = solver.Solve(perturbed, QpSolverOptions{}, &warm);
+    EXPECT_TRUE(sc.ok()) << "trial " << trial << ": " << sc.BriefReport();
+    EXPECT_TRUE(sw.ok()) << "trial " << trial << ": " << sw.BriefReport();
+    if (!sc.ok() || !sw.ok()) return totals;
+    if (warm_never_slower) {
+      EXPECT_LE(sw.iterations, sc.iterations) << "trial " << trial;
+    }
+    EXPECT_LT(ComputeKktResiduals(perturbed, warm).MaxRelative(), 1e-8) << "trial " << trial;
+    EXPECT_LE(MaxAbsDiff(warm.u, cold.u), u_tolerance * Scale(cold.u)) << "trial " << trial;
+    totals.cold += sc.iterations;
+    totals.warm += sw.iterations;
+  }
+  return totals;
 }
 
 /// Double integrator (dt = 0.1), |a| ≤ 1, x0 = 0; position at stage 3 ≥ 10 is unreachable.

@@ -31,6 +31,18 @@ struct RandomOcpQpOptions {
   double linear_cost_scale = 3.0;    ///< scale of q, r (pulls the optimum onto the bounds)
 };
 
+/// The equality-constrained family of trial `trial` (no bounds, no general rows): horizon
+/// 0..8, nx 1..6, nu 1..3, sizes varying per stage when `vary_sizes`.
+inline RandomOcpQpOptions EqualityOnlyOptions(int trial, bool vary_sizes) {
+  return {.horizon = trial % 9,
+          .nx = 1 + trial % 6,
+          .nu = 1 + trial % 3,
+          .ng = 0,
+          .vary_sizes = vary_sizes,
+          .state_bounds = false,
+          .input_bounds = false};
+}
+
 /// A random convex OcpQp: stable-ish random dynamics, a jointly PD stage cost [Q Sᵀ; S R],
 /// random linear terms, and bounds/general rows placed around a random reference trajectory,
 /// so the hard constraints are feasible. Soft rows may be violated by the reference. When
@@ -95,6 +107,14 @@ inline OcpQp RandomOcpQp(const RandomOcpQpOptions& o, std::mt19937& rng,
       if (!on || uniform(rng) > o.bound_probability) return sign * inf;
       return v + sign * o.margin * (0.05 + uniform(rng));
     };
+    // A soft row: random weights (not both 0), and its upper side may cut through the reference.
+    auto soften = [&](double lo, double* hi, double* w_l2, double* w_l1) {
+      *w_l2 = uniform(rng) < o.l1_only_probability ? 0.0 : 10.0 * uniform(rng);
+      *w_l1 = uniform(rng) < 0.3 ? 0.0 : 2.0 * uniform(rng);
+      if (*w_l2 == 0.0 && *w_l1 == 0.0) *w_l2 = 1.0;
+      if (std::isfinite(*hi)) *hi -= o.margin * uniform(rng);
+      if (*hi < lo) *hi = lo;
+    };
     st.x_lo.resize(nxk);
     st.x_hi.resize(nxk);
     st.x_soft_l2.setZero(nxk);
@@ -103,12 +123,7 @@ inline OcpQp RandomOcpQp(const RandomOcpQpOptions& o, std::mt19937& rng,
       st.x_lo[i] = side(x_ref[ks][i], -1.0, o.state_bounds);
       st.x_hi[i] = side(x_ref[ks][i], 1.0, o.state_bounds);
       if (uniform(rng) < o.soft_probability) {
-        st.x_soft_l2[i] = uniform(rng) < o.l1_only_probability ? 0.0 : 10.0 * uniform(rng);
-        st.x_soft_l1[i] = uniform(rng) < 0.3 ? 0.0 : 2.0 * uniform(rng);
-        if (st.x_soft_l2[i] == 0.0 && st.x_soft_l1[i] == 0.0) st.x_soft_l2[i] = 1.0;
-        // Soft bounds may cut through the reference.
-        if (std::isfinite(st.x_hi[i])) st.x_hi[i] -= o.margin * uniform(rng);
-        if (st.x_hi[i] < st.x_lo[i]) st.x_hi[i] = st.x_lo[i];
+        soften(st.x_lo[i], &st.x_hi[i], &st.x_soft_l2[i], &st.x_soft_l1[i]);
       }
     }
     st.u_lo.resize(nuk);
@@ -136,11 +151,7 @@ inline OcpQp RandomOcpQp(const RandomOcpQpOptions& o, std::mt19937& rng,
       st.d_lo[i] = side(g_ref[i], -1.0, true);
       st.d_hi[i] = side(g_ref[i], 1.0, true);
       if (uniform(rng) < o.soft_probability) {
-        st.d_soft_l2[i] = uniform(rng) < o.l1_only_probability ? 0.0 : 10.0 * uniform(rng);
-        st.d_soft_l1[i] = uniform(rng) < 0.3 ? 0.0 : 2.0 * uniform(rng);
-        if (st.d_soft_l2[i] == 0.0 && st.d_soft_l1[i] == 0.0) st.d_soft_l2[i] = 1.0;
-        if (std::isfinite(st.d_hi[i])) st.d_hi[i] -= o.margin * uniform(rng);
-        if (st.d_hi[i] < st.d_lo[i]) st.d_hi[i] = st.d_lo[i];
+        soften(st.d_lo[i], &st.d_hi[i], &st.d_soft_l2[i], &st.d_soft_l1[i]);
       } else if (free_inputs > 0 && uniform(rng) < o.equality_probability) {
         st.d_lo[i] = st.d_hi[i] = g_ref[i];
         --free_inputs;

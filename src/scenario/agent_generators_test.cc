@@ -14,20 +14,27 @@ namespace {
 
 using namespace swarmpc::testing;  // NOLINT: shared test helpers
 
-TEST(ScenarioParserTest, CircleGeneratorMakesAntipodalGoals) {
-  const Scenario s =
-      ParseScenario(WithAgents("",
-                               "  - {formation: circle, count: 16, radius: 4, center: [0, 0, 2],"
-                               " swap: antipodal, prefix: d}\n"),
-                    "t.yaml");
-  ASSERT_EQ(s.agents.size(), 16u);
-  const Vec3 center(0, 0, 2);
+/// Expects agent i of `s` to be named d<i+1>, to start `radius` from `center` and to fly to the
+/// point opposite its start.
+void ExpectAntipodalSwap(const Scenario& s, const Vec3& center, double radius) {
   for (std::size_t i = 0; i < s.agents.size(); ++i) {
     const AgentSpec& a = s.agents[i];
     EXPECT_EQ(a.name, std::string(1, 'd').append(std::to_string(i + 1)));
-    EXPECT_NEAR((a.start - center).norm(), 4.0, 1e-12);
-    EXPECT_NEAR(a.start.z(), 2.0, 1e-12);
+    EXPECT_NEAR((a.start - center).norm(), radius, 1e-12);
     EXPECT_LT((a.goal - (2.0 * center - a.start)).norm(), 1e-12);
+  }
+}
+
+TEST(ScenarioParserTest, CircleGeneratorMakesAntipodalGoals) {
+  const Scenario s = ParseScenario(AgentList("  - {formation: circle, count: 16, radius: 4,"
+                                             " center: [0, 0, 2], swap: antipodal, prefix: d}\n"),
+                                   "t.yaml");
+  ASSERT_EQ(s.agents.size(), 16u);
+  const Vec3 center(0, 0, 2);
+  ExpectAntipodalSwap(s, center, 4.0);
+  for (std::size_t i = 0; i < s.agents.size(); ++i) {
+    const AgentSpec& a = s.agents[i];
+    EXPECT_NEAR(a.start.z(), 2.0, 1e-12);
     for (std::size_t j = 0; j < i; ++j) {
       EXPECT_GE((a.start - s.agents[j].start).norm(), 2.0 * s.vehicle.body_radius);
     }
@@ -47,13 +54,11 @@ TEST(ScenarioParserTest, SphereGeneratorSpreadsPointsAndSwapsAntipodally) {
                     "t.yaml");
   ASSERT_EQ(s.agents.size(), 32u);
   const Vec3 center(0, 0, 5);
+  ExpectAntipodalSwap(s, center, 4.0);
   double min_separation = 1e9;
   Vec3 mean = Vec3::Zero();
   for (std::size_t i = 0; i < s.agents.size(); ++i) {
     const AgentSpec& a = s.agents[i];
-    EXPECT_EQ(a.name, std::string(1, 'd').append(std::to_string(i + 1)));
-    EXPECT_NEAR((a.start - center).norm(), 4.0, 1e-12);
-    EXPECT_LT((a.goal - (2.0 * center - a.start)).norm(), 1e-12);
     mean += a.start / 32.0;
     for (std::size_t j = 0; j < i; ++j) {
       min_separation = std::min(min_separation, (a.start - s.agents[j].start).norm());
@@ -81,22 +86,22 @@ TEST(ScenarioParserTest, GeneratorsMixWithExplicitAgents) {
 
 TEST(ScenarioParserTest, GeneratorErrorsPointAtTheGenerator) {
   // 40 Fireflies on a 1 m circle are 0.16 m apart.
-  ExpectError(WithAgents("", "  - {formation: circle, count: 40, radius: 1, center: [0, 0, 2]}\n"),
-              4, "agents[0]", "generated agent d2: overlapping starts: d1 and d2");
-  ExpectError(WithAgents("",
-                         "  - {name: d1, start: [9, 9, 1], goal: [8, 8, 1]}\n"
-                         "  - {formation: circle, count: 3, radius: 2, center: [0, 0, 2]}\n"),
-              5, "agents[1]", "duplicate agent name 'd1' (also agents[0])");
-  ExpectError(WithAgents("", "  - {formation: circle, count: 3, radius: 20, center: [0, 0, 2]}\n"),
-              4, "agents[0]", "generated agent d1: start [20, 0, 2] is outside the world bounds");
-  ExpectError(WithAgents("", "  - {formation: spiral, count: 3, radius: 2, center: [0, 0, 2]}\n"),
-              4, "agents[0].formation", "unknown formation");
-  ExpectError(WithAgents("",
-                         "  - {formation: circle, count: 3, radius: 2, center: [0, 0, 2],"
-                         " swap: shift}\n"),
-              4, "agents[0].swap", "unknown swap");
-  ExpectError(WithAgents("", "  - {formation: circle, count: 3, radius: 2, centre: [0, 0, 2]}\n"),
-              4, "agents[0].centre", "did you mean 'center'");
+  ExpectAgentListErrors({
+      {"  - {formation: circle, count: 40, radius: 1, center: [0, 0, 2]}\n", 4, "agents[0]",
+       "generated agent d2: overlapping starts: d1 and d2"},
+      {"  - {name: d1, start: [9, 9, 1], goal: [8, 8, 1]}\n"
+       "  - {formation: circle, count: 3, radius: 2, center: [0, 0, 2]}\n",
+       5, "agents[1]", "duplicate agent name 'd1' (also agents[0])"},
+      {"  - {formation: circle, count: 3, radius: 20, center: [0, 0, 2]}\n", 4, "agents[0]",
+       "generated agent d1: start [20, 0, 2] is outside the world bounds"},
+      {"  - {formation: spiral, count: 3, radius: 2, center: [0, 0, 2]}\n", 4,
+       "agents[0].formation", "unknown formation"},
+      {"  - {formation: circle, count: 3, radius: 2, center: [0, 0, 2],"
+       " swap: shift}\n",
+       4, "agents[0].swap", "unknown swap"},
+      {"  - {formation: circle, count: 3, radius: 2, centre: [0, 0, 2]}\n", 4, "agents[0].centre",
+       "did you mean 'center'"},
+  });
 }
 
 }  // namespace

@@ -170,11 +170,16 @@ TEST(BuiltinScenariosTest, SwapBuiltinsOfTheOrcaChapter) {
   EXPECT_GT(min_separation, 3.0);
 }
 
+/// Asserts that `s` is flown by the ORCA-MPC with `agents` agents among `obstacles` obstacles.
+void AssertOrcaMpcWithSizes(const Scenario& s, size_t agents, size_t obstacles) {
+  EXPECT_EQ(s.controller.type, "orca-mpc");
+  ASSERT_EQ(s.agents.size(), agents);
+  ASSERT_EQ(s.world.obstacles.size(), obstacles);
+}
+
 TEST(BuiltinScenariosTest, ForestBlocksEveryStraightLine) {
   const Scenario s = LoadScenario("forest");
-  EXPECT_EQ(s.controller.type, "orca-mpc");
-  ASSERT_EQ(s.agents.size(), 8u);
-  ASSERT_EQ(s.world.obstacles.size(), 12u);
+  ASSERT_NO_FATAL_FAILURE(AssertOrcaMpcWithSizes(s, 8, 12));
   const int hulls = static_cast<int>(
       std::count_if(s.world.obstacles.begin(), s.world.obstacles.end(),
                     [](const ObstacleSpec& o) { return o.kind == ObstacleSpec::Kind::kHull; }));
@@ -217,9 +222,7 @@ TEST(BuiltinScenariosTest, ForestBlocksEveryStraightLine) {
 
 TEST(BuiltinScenariosTest, WindowIsTheOnlyWayThroughTheWall) {
   const Scenario s = LoadScenario("window");
-  EXPECT_EQ(s.controller.type, "orca-mpc");
-  ASSERT_EQ(s.agents.size(), 6u);
-  ASSERT_EQ(s.world.obstacles.size(), 4u);
+  ASSERT_NO_FATAL_FAILURE(AssertOrcaMpcWithSizes(s, 6, 4));
   // The plane x = 0, sampled on a 0.5 m grid (off the edges), inside the bounds: blocked
   // everywhere except the open window |y| < 1, 2 < z < 4.
   int open = 0;

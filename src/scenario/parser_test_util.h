@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -40,8 +41,55 @@ inline void ExpectError(const std::string& yaml, int line, const std::string& ke
   EXPECT_NE(e.what.find(message), std::string::npos) << "'" << message << "' not in: " << e.what;
 }
 
+/// The document "version: 1", "name: t", then `header` (whole lines), then `agents:` and its
+/// list items `agents`. `header` starts on line 3.
 inline std::string WithAgents(const std::string& header, const std::string& agents) {
   return "version: 1\nname: t\n" + header + "agents:\n" + agents;
+}
+
+/// The one valid agent item most tests use.
+inline constexpr const char* kOneAgent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
+
+/// `WithAgents(header, kOneAgent)`.
+inline std::string OneAgent(const std::string& header) { return WithAgents(header, kOneAgent); }
+
+/// `WithAgents("", agents)`: the agents' list items start on line 4.
+inline std::string AgentList(const std::string& agents) { return WithAgents("", agents); }
+
+/// A document that must fail to parse, and where and how (as `ExpectError`'s arguments).
+struct ErrorCase {
+  std::string text;  ///< the document, or what `ExpectErrors`' `document_of` makes of it
+  int line = -1;
+  std::string key;
+  std::string message;
+  std::vector<ScenarioOverride> overrides = {};
+  std::string file = "t.yaml";
+};
+
+/// `ExpectError` for every case, with the document `document_of(text)`, each traced by its
+/// position in `cases` and its key.
+inline void ExpectErrors(const std::function<std::string(const std::string&)>& document_of,
+                         const std::vector<ErrorCase>& cases) {
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const ErrorCase& c = cases[i];
+    SCOPED_TRACE("case " + std::to_string(i) + " (" + c.key + ")");
+    ExpectError(document_of(c.text), c.line, c.key, c.message, c.overrides, c.file);
+  }
+}
+
+/// `ExpectErrors` of cases whose text is the whole document.
+inline void ExpectErrors(const std::vector<ErrorCase>& cases) {
+  ExpectErrors([](const std::string& text) { return text; }, cases);
+}
+
+/// `ExpectErrors` of cases whose text is the header of `OneAgent`.
+inline void ExpectHeaderErrors(const std::vector<ErrorCase>& cases) {
+  ExpectErrors(OneAgent, cases);
+}
+
+/// `ExpectErrors` of cases whose text is the agent list of `AgentList`.
+inline void ExpectAgentListErrors(const std::vector<ErrorCase>& cases) {
+  ExpectErrors(AgentList, cases);
 }
 
 }  // namespace swarmpc::testing

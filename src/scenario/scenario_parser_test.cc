@@ -162,7 +162,7 @@ TEST(ScenarioParserTest, MinimalDocumentGetsTheDefaults) {
 }
 
 TEST(ScenarioParserTest, VehicleFieldsAndRotorsCanBeOverridden) {
-  const Scenario s = ParseScenario(WithAgents(R"(vehicle:
+  const Scenario s = ParseScenario(OneAgent(R"(vehicle:
   preset: crazyflie
   name: cf-heavy
   mass: 0.03
@@ -172,8 +172,7 @@ TEST(ScenarioParserTest, VehicleFieldsAndRotorsCanBeOverridden) {
     - {position: [-0.03, -0.03, 0], direction: -1}
     - {position: [-0.03, 0.03, 0], direction: 1}
     - {position: [0.03, 0.03, 0], direction: -1}
-)",
-                                              "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"),
+)"),
                                    "t.yaml");
   EXPECT_EQ(s.vehicle.name, "cf-heavy");
   EXPECT_DOUBLE_EQ(s.vehicle.mass, 0.03);
@@ -192,45 +191,53 @@ TEST(ScenarioParserTest, ErrorMessageHasFileLineKeyFormat) {
 }
 
 TEST(ScenarioParserTest, YamlSyntaxErrorsUseTheParserMark) {
-  ExpectError("version: 1\nname: t\nagents: [a, b\nfoo: 1\n", 4, "", "YAML syntax error");
-  ExpectError("version: 1\nname: t: u\n", 2, "", "YAML syntax error");
-  ExpectError("version: 1\n---\nname: t\n", 3, "", "one YAML document");
+  ExpectErrors({
+      {"version: 1\nname: t\nagents: [a, b\nfoo: 1\n", 4, "", "YAML syntax error"},
+      {"version: 1\nname: t: u\n", 2, "", "YAML syntax error"},
+      {"version: 1\n---\nname: t\n", 3, "", "one YAML document"},
+  });
 }
 
 TEST(ScenarioParserTest, MissingRequiredKeys) {
-  ExpectError("name: t\nagents: []\n", 1, "version", "missing required key");
-  ExpectError("version: 1\nagents: []\n", 1, "name", "missing required key");
-  ExpectError("version: 1\nname: t\n", 1, "agents", "missing required key");
-  ExpectError(WithAgents("", "  - {name: a, goal: [1, 1, 1]}\n"), 4, "agents[0].start",
+  ExpectErrors({
+      {"name: t\nagents: []\n", 1, "version", "missing required key"},
+      {"version: 1\nagents: []\n", 1, "name", "missing required key"},
+      {"version: 1\nname: t\n", 1, "agents", "missing required key"},
+  });
+  ExpectError(AgentList("  - {name: a, goal: [1, 1, 1]}\n"), 4, "agents[0].start",
               "missing required key");
-  ExpectError(WithAgents("world:\n  obstacles:\n    - box: {center: [5, 5, 5]}\n", ""), 5,
-              "world.obstacles[0].box.size", "missing required key");
-  ExpectError("", 0, "", "document is empty");
-  ExpectError("- 1\n- 2\n", 1, "", "expected a mapping");
+  ExpectErrors({
+      {WithAgents("world:\n  obstacles:\n    - box: {center: [5, 5, 5]}\n", ""), 5,
+       "world.obstacles[0].box.size", "missing required key"},
+      {"", 0, "", "document is empty"},
+      {"- 1\n- 2\n", 1, "", "expected a mapping"},
+  });
 }
 
 TEST(ScenarioParserTest, VersionMustBeOne) {
-  ExpectError("version: 2\nname: t\nnew_key: 1\n", 1, "version", "unsupported format version 2");
-  ExpectError("version: one\nname: t\n", 1, "version", "expected an integer");
+  ExpectErrors({
+      {"version: 2\nname: t\nnew_key: 1\n", 1, "version", "unsupported format version 2"},
+      {"version: one\nname: t\n", 1, "version", "expected an integer"},
+  });
 }
 
 TEST(ScenarioParserTest, UnknownKeysAnywhere) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
-  ExpectError(WithAgents("durration: 5\n", agent), 3, "durration", "did you mean 'duration'");
-  ExpectError(WithAgents("controller: {type: tracking, gain: 3}\n", agent), 3, "controller.gain",
-              "unknown key");
-  ExpectError(WithAgents("world:\n  obstacles:\n    - box: {center: [5, 5, 5], size: [1, 1, 1],"
-                         " colour: red}\n",
-                         agent),
-              5, "world.obstacles[0].box.colour", "unknown key");
-  ExpectError(WithAgents("simulation:\n  wind: {mean: [0, 0, 0], speed: 3}\n", agent), 4,
-              "simulation.wind.speed", "unknown key");
-  ExpectError(WithAgents("", "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1], speed: 1}\n"), 4,
+  ExpectHeaderErrors({
+      {"durration: 5\n", 3, "durration", "did you mean 'duration'"},
+      {"controller: {type: tracking, gain: 3}\n", 3, "controller.gain", "unknown key"},
+      {"world:\n  obstacles:\n    - box: {center: [5, 5, 5], size: [1, 1, 1],"
+       " colour: red}\n",
+       5, "world.obstacles[0].box.colour", "unknown key"},
+      {"simulation:\n  wind: {mean: [0, 0, 0], speed: 3}\n", 4, "simulation.wind.speed",
+       "unknown key"},
+  });
+  ExpectError(AgentList("  - {name: a, start: [0, 0, 1], goal: [1, 1, 1], speed: 1}\n"), 4,
               "agents[0].speed", "unknown key");
-  ExpectError(WithAgents("world:\n  obstacles:\n    - sphere: {center: [1, 1, 1]}\n", agent), 5,
-              "world.obstacles[0].sphere", "unknown key");
-  ExpectError(WithAgents("vehicle: {preset: firefly, colour: red}\n", agent), 3, "vehicle.colour",
-              "unknown key");
+  ExpectHeaderErrors({
+      {"world:\n  obstacles:\n    - sphere: {center: [1, 1, 1]}\n", 5, "world.obstacles[0].sphere",
+       "unknown key"},
+      {"vehicle: {preset: firefly, colour: red}\n", 3, "vehicle.colour", "unknown key"},
+  });
 }
 
 TEST(ScenarioParserTest, DuplicateKeysAreRejected) {
@@ -238,83 +245,79 @@ TEST(ScenarioParserTest, DuplicateKeysAreRejected) {
 }
 
 TEST(ScenarioParserTest, WrongTypes) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
-  ExpectError(WithAgents("duration: \"30\"\n", agent), 3, "duration",
-              "write numbers without quotes");
-  ExpectError(WithAgents("duration: long\n", agent), 3, "duration", "expected a number");
-  ExpectError(WithAgents("", "  - {name: a, start: 5, goal: [1, 1, 1]}\n"), 4, "agents[0].start",
-              "expected a list of 3 numbers");
-  ExpectError(WithAgents("", "  - {name: a, start: [0, 0, x], goal: [1, 1, 1]}\n"), 4,
-              "agents[0].start[2]", "expected a number");
-  ExpectError(WithAgents("controller:\n  weights: {Q: [1, 2, 3]}\n", agent), 4,
-              "controller.weights.Q", "expected a list of 12 numbers, got 3 items");
-  ExpectError(WithAgents("controller:\n  horizon: 20.5\n", agent), 4, "controller.horizon",
-              "expected an integer");
-  ExpectError(WithAgents("simulation:\n  rotor_dynamics: yes\n", agent), 4,
-              "simulation.rotor_dynamics", "expected true or false");
-  ExpectError(WithAgents("simulation:\n  seed: -1\n", agent), 4, "simulation.seed",
-              "non-negative integer");
+  ExpectHeaderErrors({
+      {"duration: \"30\"\n", 3, "duration", "write numbers without quotes"},
+      {"duration: long\n", 3, "duration", "expected a number"},
+  });
+  ExpectAgentListErrors({
+      {"  - {name: a, start: 5, goal: [1, 1, 1]}\n", 4, "agents[0].start",
+       "expected a list of 3 numbers"},
+      {"  - {name: a, start: [0, 0, x], goal: [1, 1, 1]}\n", 4, "agents[0].start[2]",
+       "expected a number"},
+  });
+  ExpectHeaderErrors({
+      {"controller:\n  weights: {Q: [1, 2, 3]}\n", 4, "controller.weights.Q",
+       "expected a list of 12 numbers, got 3 items"},
+      {"controller:\n  horizon: 20.5\n", 4, "controller.horizon", "expected an integer"},
+      {"simulation:\n  rotor_dynamics: yes\n", 4, "simulation.rotor_dynamics",
+       "expected true or false"},
+      {"simulation:\n  seed: -1\n", 4, "simulation.seed", "non-negative integer"},
+  });
   ExpectError("version: 1\nname: t\nagents: {a: 1}\n", 3, "agents", "expected a list");
-  ExpectError(WithAgents("world: [1, 2]\n", agent), 3, "world", "expected a mapping");
-  ExpectError(WithAgents("", "  - {name: [a], start: [0, 0, 1], goal: [1, 1, 1]}\n"), 4,
+  ExpectError(OneAgent("world: [1, 2]\n"), 3, "world", "expected a mapping");
+  ExpectError(AgentList("  - {name: [a], start: [0, 0, 1], goal: [1, 1, 1]}\n"), 4,
               "agents[0].name", "expected a string");
-  ExpectError(WithAgents("controller: {discretization: rk4}\n", agent), 3,
-              "controller.discretization", "unknown discretization");
+  ExpectError(OneAgent("controller: {discretization: rk4}\n"), 3, "controller.discretization",
+              "unknown discretization");
 }
 
 TEST(ScenarioParserTest, NonFiniteNumbers) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
-  ExpectError(WithAgents("duration: .inf\n", agent), 3, "duration", "must be a finite number");
-  ExpectError(WithAgents("", "  - {name: a, start: [0, 0, 1], goal: [1, .nan, 1]}\n"), 4,
+  ExpectError(OneAgent("duration: .inf\n"), 3, "duration", "must be a finite number");
+  ExpectError(AgentList("  - {name: a, start: [0, 0, 1], goal: [1, .nan, 1]}\n"), 4,
               "agents[0].goal[1]", "must be a finite number");
-  ExpectError(WithAgents("simulation: {wind: {mean: [-.inf, 0, 0]}}\n", agent), 3,
-              "simulation.wind.mean[0]", "must be a finite number");
-  ExpectError(WithAgents("goal_tolerance: 1e999\n", agent), 3, "goal_tolerance",
-              "must be a finite number");
+  ExpectHeaderErrors({
+      {"simulation: {wind: {mean: [-.inf, 0, 0]}}\n", 3, "simulation.wind.mean[0]",
+       "must be a finite number"},
+      {"goal_tolerance: 1e999\n", 3, "goal_tolerance", "must be a finite number"},
+  });
 }
 
 TEST(ScenarioParserTest, RangeChecks) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
-  ExpectError(WithAgents("duration: 0\n", agent), 3, "duration", "must be > 0");
-  ExpectError(WithAgents("goal_tolerance: -0.1\n", agent), 3, "goal_tolerance", "must be > 0");
-  ExpectError(WithAgents("controller: {dt: 0}\n", agent), 3, "controller.dt", "must be > 0");
-  ExpectError(WithAgents("controller: {horizon: 0}\n", agent), 3, "controller.horizon",
-              "must be an integer >= 1");
-  ExpectError(WithAgents("controller: {weights: {R: [1, 1, 0, 1]}}\n", agent), 3,
-              "controller.weights.R[2]", "must be > 0");
-  ExpectError(WithAgents("controller: {limits: {angle: -1}}\n", agent), 3,
-              "controller.limits.angle", "must be > 0");
-  ExpectError(WithAgents("simulation: {rate: 50}\n", agent), 3, "simulation.rate",
-              "must be >= 100 Hz");
-  ExpectError(WithAgents("simulation: {wind: {gust_sigma: -1}}\n", agent), 3,
-              "simulation.wind.gust_sigma", "must be >= 0");
-  ExpectError(WithAgents("simulation: {wind: {gust_time_constant: 0}}\n", agent), 3,
-              "simulation.wind.gust_time_constant", "must be > 0");
-  ExpectError(WithAgents("simulation: {noise: {position: -0.1}}\n", agent), 3,
-              "simulation.noise.position", "must be >= 0");
-  ExpectError(
-      WithAgents("world:\n  obstacles:\n    - box: {center: [5, 5, 5], size: [4, 0, 4]}\n", agent),
-      5, "world.obstacles[0].box.size[1]", "must be > 0");
-  ExpectError(WithAgents("vehicle: {preset: firefly, body_radius: 0}\n", agent), 3,
-              "vehicle.body_radius", "must be > 0");
-  ExpectError(WithAgents("", "  - {formation: circle, count: 4, radius: 0, center: [0, 0, 2]}\n"),
-              4, "agents[0].radius", "must be > 0");
-  ExpectError(WithAgents("", "  - {formation: circle, count: 0, radius: 2, center: [0, 0, 2]}\n"),
-              4, "agents[0].count", "must be between 1 and");
+  ExpectHeaderErrors({
+      {"duration: 0\n", 3, "duration", "must be > 0"},
+      {"goal_tolerance: -0.1\n", 3, "goal_tolerance", "must be > 0"},
+      {"controller: {dt: 0}\n", 3, "controller.dt", "must be > 0"},
+      {"controller: {horizon: 0}\n", 3, "controller.horizon", "must be an integer >= 1"},
+      {"controller: {weights: {R: [1, 1, 0, 1]}}\n", 3, "controller.weights.R[2]", "must be > 0"},
+      {"controller: {limits: {angle: -1}}\n", 3, "controller.limits.angle", "must be > 0"},
+      {"simulation: {rate: 50}\n", 3, "simulation.rate", "must be >= 100 Hz"},
+      {"simulation: {wind: {gust_sigma: -1}}\n", 3, "simulation.wind.gust_sigma", "must be >= 0"},
+      {"simulation: {wind: {gust_time_constant: 0}}\n", 3, "simulation.wind.gust_time_constant",
+       "must be > 0"},
+      {"simulation: {noise: {position: -0.1}}\n", 3, "simulation.noise.position", "must be >= 0"},
+      {"world:\n  obstacles:\n    - box: {center: [5, 5, 5], size: [4, 0, 4]}\n", 5,
+       "world.obstacles[0].box.size[1]", "must be > 0"},
+      {"vehicle: {preset: firefly, body_radius: 0}\n", 3, "vehicle.body_radius", "must be > 0"},
+  });
+  ExpectAgentListErrors({
+      {"  - {formation: circle, count: 4, radius: 0, center: [0, 0, 2]}\n", 4, "agents[0].radius",
+       "must be > 0"},
+      {"  - {formation: circle, count: 0, radius: 2, center: [0, 0, 2]}\n", 4, "agents[0].count",
+       "must be between 1 and"},
+  });
 }
 
 TEST(ScenarioParserTest, ControlPeriodMustBeAMultipleOfThePhysicsStep) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
-  ExpectError(WithAgents("controller:\n  dt: 0.1005\n", agent), 4, "controller.dt",
-              "not an integer multiple of the physics step");
-  ExpectError(WithAgents("simulation:\n  rate: 125\n", agent), 4, "simulation.rate",
-              "not an integer multiple");
-  ExpectError(WithAgents("controller: {dt: 0.0005}\n", agent), 3, "controller.dt",
-              "not an integer multiple");
+  ExpectHeaderErrors({
+      {"controller:\n  dt: 0.1005\n", 4, "controller.dt",
+       "not an integer multiple of the physics step"},
+      {"simulation:\n  rate: 125\n", 4, "simulation.rate", "not an integer multiple"},
+      {"controller: {dt: 0.0005}\n", 3, "controller.dt", "not an integer multiple"},
+  });
   // 1/3 s at 300 Hz and 0.02 s at 1000 Hz are fine.
-  EXPECT_NO_THROW(ParseScenario(
-      WithAgents("controller: {dt: 0.0333333333333}\nsimulation: {rate: 300}\n", agent), "t"));
-  EXPECT_NO_THROW(ParseScenario(WithAgents("controller: {dt: 0.02}\n", agent), "t"));
+  EXPECT_NO_THROW(
+      ParseScenario(OneAgent("controller: {dt: 0.0333333333333}\nsimulation: {rate: 300}\n"), "t"));
+  EXPECT_NO_THROW(ParseScenario(OneAgent("controller: {dt: 0.02}\n"), "t"));
 }
 
 TEST(ScenarioParserTest, BoundsMinMustBeBelowMax) {
@@ -326,44 +329,52 @@ TEST(ScenarioParserTest, BoundsMinMustBeBelowMax) {
 TEST(ScenarioParserTest, StartsAndGoalsMustClearObstacles) {
   const std::string world =
       "world:\n  obstacles:\n    - box: {center: [5, 5, 5], size: [4, 4, 4]}\n";
-  ExpectError(WithAgents(world, "  - {name: a, start: [5, 5, 5], goal: [1, 1, 1]}\n"), 7,
-              "agents[0].start", "start is within body radius of obstacle 0");
-  // 0.2 m outside the +x face: outside the box but within the 0.32 m body radius.
-  ExpectError(WithAgents(world, "  - {name: a, start: [1, 1, 1], goal: [7.2, 5, 5]}\n"), 7,
-              "agents[0].goal", "goal is within body radius of obstacle 0");
-  EXPECT_NO_THROW(ParseScenario(
-      WithAgents(world, "  - {name: a, start: [1, 1, 1], goal: [7.4, 5, 5]}\n"), "t.yaml"));
+  const auto in_world = [&](const std::string& agents) { return WithAgents(world, agents); };
+  ExpectErrors(in_world,
+               {
+                   {"  - {name: a, start: [5, 5, 5], goal: [1, 1, 1]}\n", 7, "agents[0].start",
+                    "start is within body radius of obstacle 0"},
+                   // 0.2 m outside the +x face: outside the box but within the 0.32 m body radius.
+                   {"  - {name: a, start: [1, 1, 1], goal: [7.2, 5, 5]}\n", 7, "agents[0].goal",
+                    "goal is within body radius of obstacle 0"},
+               });
+  EXPECT_NO_THROW(
+      ParseScenario(in_world("  - {name: a, start: [1, 1, 1], goal: [7.4, 5, 5]}\n"), "t.yaml"));
 }
 
 TEST(ScenarioParserTest, StartsAndGoalsMustBeInsideTheBounds) {
   const std::string world = "world:\n  bounds: {min: [-5, -5, 0], max: [5, 5, 5]}\n";
-  ExpectError(WithAgents(world, "  - {name: a, start: [6, 0, 1], goal: [1, 1, 1]}\n"), 6,
-              "agents[0].start", "outside the world bounds");
-  ExpectError(WithAgents(world, "  - {name: a, start: [0, 0, 1], goal: [1, 1, -0.1]}\n"), 6,
-              "agents[0].goal", "outside the world bounds");
+  const auto in_world = [&](const std::string& agents) { return WithAgents(world, agents); };
+  ExpectErrors(in_world, {
+                             {"  - {name: a, start: [6, 0, 1], goal: [1, 1, 1]}\n", 6,
+                              "agents[0].start", "outside the world bounds"},
+                             {"  - {name: a, start: [0, 0, 1], goal: [1, 1, -0.1]}\n", 6,
+                              "agents[0].goal", "outside the world bounds"},
+                         });
   // On the boundary is inside (the ground start of single-hover).
-  EXPECT_NO_THROW(ParseScenario(
-      WithAgents(world, "  - {name: a, start: [0, 0, 0], goal: [5, 5, 5]}\n"), "t.yaml"));
+  EXPECT_NO_THROW(
+      ParseScenario(in_world("  - {name: a, start: [0, 0, 0], goal: [5, 5, 5]}\n"), "t.yaml"));
 }
 
 TEST(ScenarioParserTest, OverlappingStartsAndGoalsNameBothAgents) {
-  ExpectError(WithAgents("",
-                         "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"
-                         "  - {name: b, start: [0.5, 0, 1], goal: [3, 3, 1]}\n"),
-              5, "agents[1].start", "overlapping starts: a and b");
-  ExpectError(WithAgents("",
-                         "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"
-                         "  - {name: b, start: [3, 0, 1], goal: [1, 1.5, 1]}\n"),
-              5, "agents[1].goal", "overlapping goals: a and b");
+  ExpectAgentListErrors({
+      {"  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"
+       "  - {name: b, start: [0.5, 0, 1], goal: [3, 3, 1]}\n",
+       5, "agents[1].start", "overlapping starts: a and b"},
+      {"  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"
+       "  - {name: b, start: [3, 0, 1], goal: [1, 1.5, 1]}\n",
+       5, "agents[1].goal", "overlapping goals: a and b"},
+  });
 }
 
 TEST(ScenarioParserTest, DuplicateAndInvalidAgentNames) {
-  ExpectError(WithAgents("",
-                         "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"
-                         "  - {name: a, start: [3, 0, 1], goal: [3, 3, 1]}\n"),
-              5, "agents[1].name", "duplicate agent name 'a'");
-  ExpectError(WithAgents("", "  - {name: 'a b', start: [0, 0, 1], goal: [1, 1, 1]}\n"), 4,
-              "agents[0].name", "invalid name");
+  ExpectAgentListErrors({
+      {"  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"
+       "  - {name: a, start: [3, 0, 1], goal: [3, 3, 1]}\n",
+       5, "agents[1].name", "duplicate agent name 'a'"},
+      {"  - {name: 'a b', start: [0, 0, 1], goal: [1, 1, 1]}\n", 4, "agents[0].name",
+       "invalid name"},
+  });
 }
 
 TEST(ScenarioParserTest, EmptyAgentList) {
@@ -371,54 +382,46 @@ TEST(ScenarioParserTest, EmptyAgentList) {
 }
 
 TEST(ScenarioParserTest, InvalidPolytopesAndHulls) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
   // x <= 1 and x >= 2: empty.
-  ExpectError(WithAgents("world:\n  obstacles:\n"
-                         "    - polytope: {A: [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0],"
-                         " [0, 0, 1], [0, 0, -1]], b: [1, -2, 1, 1, 1, 1]}\n",
-                         agent),
-              5, "world.obstacles[0].polytope", "invalid polytope");
-  // Three half-spaces: unbounded.
-  ExpectError(WithAgents("world:\n  obstacles:\n"
-                         "    - polytope: {A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], b: [1, 1, 1]}\n",
-                         agent),
-              5, "world.obstacles[0].polytope", "invalid polytope");
-  ExpectError(WithAgents("world:\n  obstacles:\n"
-                         "    - polytope:\n        A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
-                         "        b: [1, 1]\n",
-                         agent),
-              7, "world.obstacles[0].polytope.b", "has 2 entries but A has 3 rows");
-  ExpectError(WithAgents("world:\n  obstacles:\n"
-                         "    - polytope: {A: [[1, 0]], b: [1]}\n",
-                         agent),
-              5, "world.obstacles[0].polytope.A[0]", "expected a list of 3 numbers");
-  // Four coplanar points.
-  ExpectError(WithAgents("world:\n  obstacles:\n"
-                         "    - hull: {vertices: [[0, 5, 0], [1, 5, 0], [0, 6, 0], [1, 6, 0]]}\n",
-                         agent),
-              5, "world.obstacles[0].hull.vertices", "degenerate hull");
-  ExpectError(WithAgents("world:\n  obstacles:\n"
-                         "    - hull: {vertices: [[0, 5, 0], [1, 5, 0], [0, 6, 0]]}\n",
-                         agent),
-              5, "world.obstacles[0].hull.vertices", "needs at least 4 points");
-  ExpectError(WithAgents("world:\n  obstacles:\n"
-                         "    - {box: {center: [5, 5, 5], size: [1, 1, 1]},"
-                         " hull: {vertices: []}}\n",
-                         agent),
-              5, "world.obstacles[0]", "exactly one of box, polytope, hull");
+  ExpectHeaderErrors({
+      {"world:\n  obstacles:\n"
+       "    - polytope: {A: [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0],"
+       " [0, 0, 1], [0, 0, -1]], b: [1, -2, 1, 1, 1, 1]}\n",
+       5, "world.obstacles[0].polytope", "invalid polytope"},
+      // Three half-spaces: unbounded.
+      {"world:\n  obstacles:\n"
+       "    - polytope: {A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]], b: [1, 1, 1]}\n",
+       5, "world.obstacles[0].polytope", "invalid polytope"},
+      {"world:\n  obstacles:\n"
+       "    - polytope:\n        A: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
+       "        b: [1, 1]\n",
+       7, "world.obstacles[0].polytope.b", "has 2 entries but A has 3 rows"},
+      {"world:\n  obstacles:\n"
+       "    - polytope: {A: [[1, 0]], b: [1]}\n",
+       5, "world.obstacles[0].polytope.A[0]", "expected a list of 3 numbers"},
+      // Four coplanar points.
+      {"world:\n  obstacles:\n"
+       "    - hull: {vertices: [[0, 5, 0], [1, 5, 0], [0, 6, 0], [1, 6, 0]]}\n",
+       5, "world.obstacles[0].hull.vertices", "degenerate hull"},
+      {"world:\n  obstacles:\n"
+       "    - hull: {vertices: [[0, 5, 0], [1, 5, 0], [0, 6, 0]]}\n",
+       5, "world.obstacles[0].hull.vertices", "needs at least 4 points"},
+      {"world:\n  obstacles:\n"
+       "    - {box: {center: [5, 5, 5], size: [1, 1, 1]},"
+       " hull: {vertices: []}}\n",
+       5, "world.obstacles[0]", "exactly one of box, polytope, hull"},
+  });
 }
 
 TEST(ScenarioParserTest, VehicleErrors) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
-  ExpectError(WithAgents("vehicle: bumblebee\n", agent), 3, "vehicle",
-              "unknown vehicle preset 'bumblebee'; known: firefly, crazyflie");
-  ExpectError(WithAgents("vehicle:\n  preset: bumblebee\n", agent), 4, "vehicle.preset",
-              "unknown vehicle preset");
-  ExpectError(WithAgents("vehicle: {preset: firefly, min_rotor_speed: 900}\n", agent), 3, "vehicle",
-              "invalid vehicle");
-  ExpectError(
-      WithAgents("vehicle:\n  rotors:\n    - {position: [0.2, 0, 0], direction: 2}\n", agent), 5,
-      "vehicle.rotors[0].direction", "must be 1");
+  ExpectHeaderErrors({
+      {"vehicle: bumblebee\n", 3, "vehicle",
+       "unknown vehicle preset 'bumblebee'; known: firefly, crazyflie"},
+      {"vehicle:\n  preset: bumblebee\n", 4, "vehicle.preset", "unknown vehicle preset"},
+      {"vehicle: {preset: firefly, min_rotor_speed: 900}\n", 3, "vehicle", "invalid vehicle"},
+      {"vehicle:\n  rotors:\n    - {position: [0.2, 0, 0], direction: 2}\n", 5,
+       "vehicle.rotors[0].direction", "must be 1"},
+  });
 }
 
 TEST(ScenarioParserTest, ControllerTypes) {
@@ -426,22 +429,18 @@ TEST(ScenarioParserTest, ControllerTypes) {
   for (const char* name : {"tracking", "orca-mpc", "orca", "centralized", "centralized-joint"}) {
     EXPECT_NE(std::find(known.begin(), known.end(), name), known.end()) << name;
     const Scenario s =
-        ParseScenario(WithAgents(std::string("controller: {type: ") + name + "}\n",
-                                 "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"),
-                      "t.yaml");
+        ParseScenario(OneAgent(std::string("controller: {type: ") + name + "}\n"), "t.yaml");
     EXPECT_EQ(s.controller.type, name);
   }
-  ExpectError(WithAgents("controller:\n  type: pid\n",
-                         "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"),
-              4, "controller.type", "unknown controller type 'pid'; known: tracking, orca-mpc");
+  ExpectError(OneAgent("controller:\n  type: pid\n"), 4, "controller.type",
+              "unknown controller type 'pid'; known: tracking, orca-mpc");
 }
 
 TEST(ScenarioParserTest, OrcaKeysParseIntoOrcaSpec) {
   for (const char* type : {"orca-mpc", "orca"}) {
     SCOPED_TRACE(type);
-    const Scenario s =
-        ParseScenario(WithAgents(std::string("controller:\n  type: ") + type +
-                                     R"(
+    const Scenario s = ParseScenario(OneAgent(std::string("controller:\n  type: ") + type +
+                                              R"(
   threads: 3
   orca:
     tau: 3.5
@@ -456,9 +455,8 @@ TEST(ScenarioParserTest, OrcaKeysParseIntoOrcaSpec) {
     max_obstacles: 0
     right_hand_bias: 0.25
     planner_resolution: 0.5
-)",
-                                 "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"),
-                      "t.yaml");
+)"),
+                                     "t.yaml");
     const OrcaSpec& o = s.controller.orca;
     EXPECT_EQ(s.controller.type, type);
     EXPECT_EQ(s.controller.threads, 3);
@@ -480,9 +478,8 @@ TEST(ScenarioParserTest, OrcaKeysParseIntoOrcaSpec) {
   }
   // Keys left out keep their defaults; the range ends are accepted.
   const Scenario s = ParseScenario(
-      WithAgents("controller: {orca: {tau: 0.5, tau_min: 0.5, z_scale: 1, max_neighbors: 1,"
-                 " right_hand_bias: 0, penalty: {l1: 0}}}\n",
-                 "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"),
+      OneAgent("controller: {orca: {tau: 0.5, tau_min: 0.5, z_scale: 1, max_neighbors: 1,"
+               " right_hand_bias: 0, penalty: {l1: 0}}}\n"),
       "t.yaml");
   const OrcaSpec& o = s.controller.orca;
   EXPECT_EQ(s.controller.type, "orca-mpc");
@@ -504,94 +501,94 @@ TEST(ScenarioParserTest, OrcaKeysParseIntoOrcaSpec) {
 }
 
 TEST(ScenarioParserTest, OrcaRangeErrorsNameFileLineAndKey) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
   // Line 3 `controller:`, 4 `type:`, 5 `orca:`, 6 the orca entry.
   const auto orca = [&](const std::string& entry) {
-    return WithAgents("controller:\n  type: orca-mpc\n  orca:\n    " + entry + "\n", agent);
+    return OneAgent("controller:\n  type: orca-mpc\n  orca:\n    " + entry + "\n");
   };
-  ExpectError(orca("tau: 0"), 6, "controller.orca.tau", "must be > 0, got 0");
-  ExpectError(orca("tau: -1"), 6, "controller.orca.tau", "must be > 0, got -1");
-  ExpectError(orca("tau_min: 0"), 6, "controller.orca.tau_min", "must be > 0");
-  ExpectError(orca("z_scale: 0.99"), 6, "controller.orca.z_scale", "must be in [1, 10], got 0.99");
-  ExpectError(orca("z_scale: 10.5"), 6, "controller.orca.z_scale", "must be in [1, 10]");
-  ExpectError(orca("z_scale: .inf"), 6, "controller.orca.z_scale", "must be a finite number");
-  ExpectError(orca("max_neighbors: 0"), 6, "controller.orca.max_neighbors",
-              "must be an integer in 1..64, got 0");
-  ExpectError(orca("max_neighbors: 65"), 6, "controller.orca.max_neighbors",
-              "must be an integer in 1..64, got 65");
-  ExpectError(orca("max_neighbors: 2.5"), 6, "controller.orca.max_neighbors",
-              "expected an integer");
-  ExpectError(orca("max_obstacles: -1"), 6, "controller.orca.max_obstacles",
-              "must be an integer in 0..64, got -1");
-  ExpectError(orca("max_obstacles: 65"), 6, "controller.orca.max_obstacles", "0..64");
-  ExpectError(orca("right_hand_bias: 0.5"), 6, "controller.orca.right_hand_bias",
-              "must be in [0, 0.5) rad, got 0.5");
-  ExpectError(orca("right_hand_bias: -0.1"), 6, "controller.orca.right_hand_bias",
-              "must be in [0, 0.5) rad, got -0.1");
-  ExpectError(orca("agent_margin: -0.1"), 6, "controller.orca.agent_margin", "must be >= 0");
-  ExpectError(orca("obstacle_margin: -0.1"), 6, "controller.orca.obstacle_margin", "must be >= 0");
-  ExpectError(orca("sensing_radius: 0"), 6, "controller.orca.sensing_radius", "must be > 0");
-  ExpectError(orca("planner_resolution: 0"), 6, "controller.orca.planner_resolution",
-              "must be > 0");
-  ExpectError(orca("share_plans: yes"), 6, "controller.orca.share_plans", "expected true or false");
-  ExpectError(orca("penalty: {l2: 0, l1: 0}"), 6, "controller.orca.penalty",
-              "l2 and l1 must not both be 0");
-  ExpectError(orca("penalty: {l2: -1}"), 6, "controller.orca.penalty.l2", "must be >= 0");
-  ExpectError(orca("penalty: {l3: 1}"), 6, "controller.orca.penalty.l3", "unknown key");
-  ExpectError(orca("penalty: 5"), 6, "controller.orca.penalty", "expected a mapping");
-  ExpectError(orca("tua: 1"), 6, "controller.orca.tua", "unknown key (did you mean 'tau'?)");
-  ExpectError(orca("max_neighbours: 4"), 6, "controller.orca.max_neighbours",
-              "did you mean 'max_neighbors'");
-  ExpectError(WithAgents("controller: {orca: 3}\n", agent), 3, "controller.orca",
-              "expected a mapping");
+  ExpectErrors(
+      orca,
+      {
+          {"tau: 0", 6, "controller.orca.tau", "must be > 0, got 0"},
+          {"tau: -1", 6, "controller.orca.tau", "must be > 0, got -1"},
+          {"tau_min: 0", 6, "controller.orca.tau_min", "must be > 0"},
+          {"z_scale: 0.99", 6, "controller.orca.z_scale", "must be in [1, 10], got 0.99"},
+          {"z_scale: 10.5", 6, "controller.orca.z_scale", "must be in [1, 10]"},
+          {"z_scale: .inf", 6, "controller.orca.z_scale", "must be a finite number"},
+          {"max_neighbors: 0", 6, "controller.orca.max_neighbors",
+           "must be an integer in 1..64, got 0"},
+          {"max_neighbors: 65", 6, "controller.orca.max_neighbors",
+           "must be an integer in 1..64, got 65"},
+          {"max_neighbors: 2.5", 6, "controller.orca.max_neighbors", "expected an integer"},
+          {"max_obstacles: -1", 6, "controller.orca.max_obstacles",
+           "must be an integer in 0..64, got -1"},
+          {"max_obstacles: 65", 6, "controller.orca.max_obstacles", "0..64"},
+          {"right_hand_bias: 0.5", 6, "controller.orca.right_hand_bias",
+           "must be in [0, 0.5) rad, got 0.5"},
+          {"right_hand_bias: -0.1", 6, "controller.orca.right_hand_bias",
+           "must be in [0, 0.5) rad, got -0.1"},
+          {"agent_margin: -0.1", 6, "controller.orca.agent_margin", "must be >= 0"},
+          {"obstacle_margin: -0.1", 6, "controller.orca.obstacle_margin", "must be >= 0"},
+          {"sensing_radius: 0", 6, "controller.orca.sensing_radius", "must be > 0"},
+          {"planner_resolution: 0", 6, "controller.orca.planner_resolution", "must be > 0"},
+          {"share_plans: yes", 6, "controller.orca.share_plans", "expected true or false"},
+          {"penalty: {l2: 0, l1: 0}", 6, "controller.orca.penalty", "l2 and l1 must not both be 0"},
+          {"penalty: {l2: -1}", 6, "controller.orca.penalty.l2", "must be >= 0"},
+          {"penalty: {l3: 1}", 6, "controller.orca.penalty.l3", "unknown key"},
+          {"penalty: 5", 6, "controller.orca.penalty", "expected a mapping"},
+          {"tua: 1", 6, "controller.orca.tua", "unknown key (did you mean 'tau'?)"},
+          {"max_neighbours: 4", 6, "controller.orca.max_neighbours",
+           "did you mean 'max_neighbors'"},
+      });
+  ExpectError(OneAgent("controller: {orca: 3}\n"), 3, "controller.orca", "expected a mapping");
   // tau_min > tau is reported at tau_min when it was written, else at tau (the default
   // tau_min, 0.5 s, exceeds it).
-  ExpectError(orca("tau: 1\n    tau_min: 1.5"), 7, "controller.orca.tau_min",
-              "tau_min (1.5) must be <= tau (1)");
-  ExpectError(orca("tau: 0.3"), 6, "controller.orca.tau",
-              "tau_min (0.5) must be <= tau (0.3); lower tau_min too");
+  ExpectErrors(orca, {
+                         {"tau: 1\n    tau_min: 1.5", 7, "controller.orca.tau_min",
+                          "tau_min (1.5) must be <= tau (1)"},
+                         {"tau: 0.3", 6, "controller.orca.tau",
+                          "tau_min (0.5) must be <= tau (0.3); lower tau_min too"},
+                     });
   // orca belongs to the ORCA types only.
   for (const char* type : {"tracking", "centralized", "centralized-joint"}) {
     SCOPED_TRACE(type);
-    ExpectError(
-        WithAgents(std::string("controller:\n  type: ") + type + "\n  orca: {tau: 2}\n", agent), 5,
-        "controller.orca", std::string("unknown key; allowed here: type, dt"));
-    const ErrorInfo e = ParseError(
-        WithAgents(std::string("controller:\n  type: ") + type + "\n  orca: {tau: 2}\n", agent));
+    ExpectError(OneAgent(std::string("controller:\n  type: ") + type + "\n  orca: {tau: 2}\n"), 5,
+                "controller.orca", std::string("unknown key; allowed here: type, dt"));
+    const ErrorInfo e =
+        ParseError(OneAgent(std::string("controller:\n  type: ") + type + "\n  orca: {tau: 2}\n"));
     EXPECT_NE(e.what.find(std::string("(for controller type ") + type + ")"), std::string::npos)
         << e.what;
   }
   // ... and the centralised keys to the centralised types: not to the default orca-mpc.
-  ExpectError(WithAgents("controller:\n  agent_margin: 0.3\n", agent), 4, "controller.agent_margin",
-              "(for controller type orca-mpc)");
-  ExpectError(WithAgents("controller:\n  type: orca\n  method: sqp\n", agent), 5,
-              "controller.method", "unknown key");
+  ExpectHeaderErrors({
+      {"controller:\n  agent_margin: 0.3\n", 4, "controller.agent_margin",
+       "(for controller type orca-mpc)"},
+      {"controller:\n  type: orca\n  method: sqp\n", 5, "controller.method", "unknown key"},
+  });
   ExpectError(kMinimal, 0, "controller.orca.max_neighbors",
               "(from --set controller.orca.max_neighbors=0)",
               {ParseOverride("controller.orca.max_neighbors=0")}, "--set");
 }
 
 TEST(ScenarioParserTest, ControllerThreads) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
   for (const int n : {0, 1, 8, 1024}) {
-    const Scenario s = ParseScenario(
-        WithAgents("controller:\n  threads: " + std::to_string(n) + "\n", agent), "t.yaml");
+    const Scenario s =
+        ParseScenario(OneAgent("controller:\n  threads: " + std::to_string(n) + "\n"), "t.yaml");
     EXPECT_EQ(s.controller.threads, n);
   }
   // Every controller type accepts it.
   for (const std::string& type : KnownControllerTypes()) {
-    const Scenario s = ParseScenario(
-        WithAgents("controller: {type: " + type + ", threads: 4}\n", agent), "t.yaml");
+    const Scenario s =
+        ParseScenario(OneAgent("controller: {type: " + type + ", threads: 4}\n"), "t.yaml");
     EXPECT_EQ(s.controller.threads, 4) << type;
   }
-  ExpectError(WithAgents("controller:\n  threads: -1\n", agent), 4, "controller.threads",
-              "must be an integer in 0..1024 (0: one per core), got -1");
-  ExpectError(WithAgents("controller:\n  threads: 2000\n", agent), 4, "controller.threads",
-              "must be an integer in 0..1024 (0: one per core), got 2000");
-  ExpectError(WithAgents("controller:\n  threads: 1.5\n", agent), 4, "controller.threads",
-              "expected an integer");
-  ExpectError(WithAgents("controller:\n  threads: all\n", agent), 4, "controller.threads",
-              "expected an integer");
+  ExpectHeaderErrors({
+      {"controller:\n  threads: -1\n", 4, "controller.threads",
+       "must be an integer in 0..1024 (0: one per core), got -1"},
+      {"controller:\n  threads: 2000\n", 4, "controller.threads",
+       "must be an integer in 0..1024 (0: one per core), got 2000"},
+      {"controller:\n  threads: 1.5\n", 4, "controller.threads", "expected an integer"},
+      {"controller:\n  threads: all\n", 4, "controller.threads", "expected an integer"},
+  });
   ExpectError(kMinimal, 0, "controller.threads", "got 2000 (from --set controller.threads=2000)",
               {ParseOverride("controller.threads=2000")}, "--set");
   EXPECT_EQ(
@@ -600,7 +597,6 @@ TEST(ScenarioParserTest, ControllerThreads) {
 }
 
 TEST(ScenarioParserTest, NoisePresets) {
-  const std::string agent = "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n";
   const SensorNoiseSpec realistic = SensorNoiseSpec::Realistic();
   EXPECT_DOUBLE_EQ(realistic.position, 0.02);
   EXPECT_DOUBLE_EQ(realistic.velocity, 0.05);
@@ -608,8 +604,8 @@ TEST(ScenarioParserTest, NoisePresets) {
   EXPECT_DOUBLE_EQ(realistic.rate, 0.01);
   for (const char* spelling : {"realistic", "\"realistic\""}) {
     SCOPED_TRACE(spelling);
-    const Scenario s = ParseScenario(
-        WithAgents(std::string("simulation:\n  noise: ") + spelling + "\n", agent), "t.yaml");
+    const Scenario s =
+        ParseScenario(OneAgent(std::string("simulation:\n  noise: ") + spelling + "\n"), "t.yaml");
     EXPECT_DOUBLE_EQ(s.simulation.noise.position, realistic.position);
     EXPECT_DOUBLE_EQ(s.simulation.noise.velocity, realistic.velocity);
     EXPECT_DOUBLE_EQ(s.simulation.noise.attitude, realistic.attitude);
@@ -617,9 +613,8 @@ TEST(ScenarioParserTest, NoisePresets) {
   }
   // The other simulation keys still apply whatever their order relative to the preset.
   const Scenario mixed =
-      ParseScenario(WithAgents("simulation: {noise: realistic, rate: 500, seed: 9, drag: true,"
-                               " wind: {mean: [1, 0, 0]}}\n",
-                               agent),
+      ParseScenario(OneAgent("simulation: {noise: realistic, rate: 500, seed: 9, drag: true,"
+                             " wind: {mean: [1, 0, 0]}}\n"),
                     "t.yaml");
   EXPECT_DOUBLE_EQ(mixed.simulation.noise.position, 0.02);
   EXPECT_DOUBLE_EQ(mixed.simulation.rate, 500.0);
@@ -627,7 +622,7 @@ TEST(ScenarioParserTest, NoisePresets) {
   EXPECT_TRUE(mixed.simulation.drag);
   EXPECT_EQ(mixed.simulation.wind.mean, Vec3(1, 0, 0));
 
-  const Scenario none = ParseScenario(WithAgents("simulation:\n  noise: none\n", agent), "t.yaml");
+  const Scenario none = ParseScenario(OneAgent("simulation:\n  noise: none\n"), "t.yaml");
   EXPECT_DOUBLE_EQ(none.simulation.noise.position, 0.0);
   EXPECT_DOUBLE_EQ(none.simulation.noise.velocity, 0.0);
   EXPECT_DOUBLE_EQ(none.simulation.noise.attitude, 0.0);
@@ -637,12 +632,13 @@ TEST(ScenarioParserTest, NoisePresets) {
       ParseScenario(kExample, "example.yaml", {ParseOverride("simulation.noise=realistic")});
   EXPECT_DOUBLE_EQ(set.simulation.noise.velocity, 0.05);
 
-  ExpectError(WithAgents("simulation:\n  noise: loud\n", agent), 4, "simulation.noise",
-              "unknown noise preset 'loud'; known: realistic, none");
-  ExpectError(WithAgents("simulation:\n  noise: Realistic\n", agent), 4, "simulation.noise",
-              "unknown noise preset 'Realistic'");
-  ExpectError(WithAgents("simulation:\n  noise: [0.1, 0.1]\n", agent), 4, "simulation.noise",
-              "expected a mapping");
+  ExpectHeaderErrors({
+      {"simulation:\n  noise: loud\n", 4, "simulation.noise",
+       "unknown noise preset 'loud'; known: realistic, none"},
+      {"simulation:\n  noise: Realistic\n", 4, "simulation.noise",
+       "unknown noise preset 'Realistic'"},
+      {"simulation:\n  noise: [0.1, 0.1]\n", 4, "simulation.noise", "expected a mapping"},
+  });
   ExpectError(kMinimal, 0, "simulation.noise", "unknown noise preset 'loud'",
               {ParseOverride("simulation.noise=loud")}, "--set");
 }
@@ -701,37 +697,67 @@ TEST(ScenarioOverrideTest, OverridesReplaceAndCreateValues) {
             0.2);
 
   // An override can repair a file before it is validated; the later of two overrides wins.
-  const Scenario u = ParseScenario(
-      WithAgents("controller: {dt: -1}\n", "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"),
-      "t.yaml", {ParseOverride("controller.dt=0.5"), ParseOverride("controller.dt=0.05")});
+  const Scenario u =
+      ParseScenario(OneAgent("controller: {dt: -1}\n"), "t.yaml",
+                    {ParseOverride("controller.dt=0.5"), ParseOverride("controller.dt=0.05")});
   EXPECT_DOUBLE_EQ(u.controller.dt, 0.05);
 }
 
 TEST(ScenarioOverrideTest, BadOverridesNameSet) {
-  ExpectError(kMinimal, 0, "agents[5]", "past the end of the list",
-              {ParseOverride("agents.5.goal=[1, 1, 1]")}, "--set");
-  ExpectError(kMinimal, 0, "controller.dt", "must be > 0, got -1 (from --set controller.dt=-1)",
-              {ParseOverride("controller.dt=-1")}, "--set");
-  ExpectError(kMinimal, 0, "controller.bogus", "unknown key", {ParseOverride("controller.bogus=1")},
-              "--set");
-  ExpectError(kMinimal, 0, "agents[0].goal", "not valid YAML",
-              {ParseOverride("agents.0.goal=[1, 2")}, "--set");
-  ExpectError(kMinimal, 0, "agents[0].goal", "expected a list of 3 numbers, got 2 items",
-              {ParseOverride("agents.0.goal=[1, 2]")}, "--set");
-  ExpectError(kMinimal, 0, "agents[0].goal[1]", "expected a number",
-              {ParseOverride("agents.0.goal=[1, x, 3]")}, "--set");
-  ExpectError(kMinimal, 0, "name", "cannot set 'x'", {ParseOverride("name.x=1")}, "--set");
-  ExpectError(kMinimal, 0, "agents.first", "not a list index",
-              {ParseOverride("agents.first.goal=[1, 1, 1]")}, "--set");
+  ExpectErrors({
+      {kMinimal,
+       0,
+       "agents[5]",
+       "past the end of the list",
+       {ParseOverride("agents.5.goal=[1, 1, 1]")},
+       "--set"},
+      {kMinimal,
+       0,
+       "controller.dt",
+       "must be > 0, got -1 (from --set controller.dt=-1)",
+       {ParseOverride("controller.dt=-1")},
+       "--set"},
+      {kMinimal,
+       0,
+       "controller.bogus",
+       "unknown key",
+       {ParseOverride("controller.bogus=1")},
+       "--set"},
+      {kMinimal,
+       0,
+       "agents[0].goal",
+       "not valid YAML",
+       {ParseOverride("agents.0.goal=[1, 2")},
+       "--set"},
+      {kMinimal,
+       0,
+       "agents[0].goal",
+       "expected a list of 3 numbers, got 2 items",
+       {ParseOverride("agents.0.goal=[1, 2]")},
+       "--set"},
+      {kMinimal,
+       0,
+       "agents[0].goal[1]",
+       "expected a number",
+       {ParseOverride("agents.0.goal=[1, x, 3]")},
+       "--set"},
+      {kMinimal, 0, "name", "cannot set 'x'", {ParseOverride("name.x=1")}, "--set"},
+      {kMinimal,
+       0,
+       "agents.first",
+       "not a list index",
+       {ParseOverride("agents.first.goal=[1, 1, 1]")},
+       "--set"},
+  });
   // An error about a node that contains an overridden key keeps the file and line.
-  ExpectError(WithAgents("", "  - {formation: circle, count: 6, radius: 4, center: [0, 0, 2]}\n"),
-              4, "agents[0]",
+  ExpectError(AgentList("  - {formation: circle, count: 6, radius: 4, center: [0, 0, 2]}\n"), 4,
+              "agents[0]",
               "overlapping starts: d1 and d2 are 0.627673 m apart, less than 2 x "
               "body radius = 0.64 m (after --set agents.0.count=40)",
               {ParseOverride("agents.0.count=40")});
   // Errors outside the overridden keys still name the file and line.
-  ExpectError(WithAgents("duration: -1\n", "  - {name: a, start: [0, 0, 1], goal: [1, 1, 1]}\n"), 3,
-              "duration", "must be > 0", {ParseOverride("controller.dt=0.2")});
+  ExpectError(OneAgent("duration: -1\n"), 3, "duration", "must be > 0",
+              {ParseOverride("controller.dt=0.2")});
 }
 
 }  // namespace

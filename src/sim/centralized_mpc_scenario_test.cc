@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 
+#include "scenario_keys_test_util.h"
 #include "swarmpc/control/centralized_mpc.h"
 #include "swarmpc/dynamics/vehicle.h"
 #include "swarmpc/scenario/controller_factory.h"
@@ -28,6 +29,15 @@ State At(const Vec3& p) {
   State x = State::Zero();
   x.head<3>() = p;
   return x;
+}
+
+/// Solves `problem` with a fresh IPOPT solver to 1e-10 from a cold start.
+ObcaNlpSummary SolveTight(const ObcaNlpProblem& problem, ObcaNlpSolution* solution) {
+  ObcaIpoptOptions options;
+  options.tolerance = 1e-10;
+  options.warm_start = false;
+  ObcaIpoptSolver solver;
+  return solver.Solve(problem, options, solution);
 }
 
 double MaxStateDiff(const std::vector<Eigen::VectorXd>& a, const std::vector<Eigen::VectorXd>& b) {
@@ -81,20 +91,15 @@ TEST(CentralizedMpcTest, SeparatedNlpsEqualTheCentralizedNlpWithFixedPrisms) {
   const auto pred = mpc.Predictions(c.x0);  // hover at the measured positions
   const ObcaNlpProblem all =
       mpc.BuildProblem(c.x0, c.goals, pred, CentralizedCoupling::kFixedPrisms);
-  ObcaIpoptSolver solver;
-  ObcaIpoptOptions io;
-  io.tolerance = 1e-10;
-  io.warm_start = false;
   ObcaNlpSolution joint_solution;
-  const ObcaNlpSummary s_all = solver.Solve(all, io, &joint_solution);
+  const ObcaNlpSummary s_all = SolveTight(all, &joint_solution);
   ASSERT_TRUE(s_all.ok()) << s_all.BriefReport();
   double objective_sum = 0;
   for (int i = 0; i < 2; ++i) {
     ObcaNlpProblem one;
     one.agents = {all.agents[static_cast<size_t>(i)]};
     ObcaNlpSolution sol;
-    ObcaIpoptSolver single;
-    const ObcaNlpSummary s = single.Solve(one, io, &sol);
+    const ObcaNlpSummary s = SolveTight(one, &sol);
     ASSERT_TRUE(s.ok()) << s.BriefReport();
     objective_sum += s.objective;
     EXPECT_LT(MaxStateDiff(sol.x[0], joint_solution.x[static_cast<size_t>(i)]), 1e-6) << i;
@@ -125,12 +130,8 @@ TEST(CentralizedMpcTest, SqpReachesTheIpoptNlpSolution) {
     }
     const ObcaNlpProblem problem =
         mpc.BuildProblem(x0, c.goals, pred, CentralizedCoupling::kFixedPrisms);
-    ObcaIpoptSolver solver;
-    ObcaIpoptOptions io;
-    io.tolerance = 1e-10;
-    io.warm_start = false;
     ObcaNlpSolution reference;
-    const ObcaNlpSummary summary = solver.Solve(problem, io, &reference);
+    const ObcaNlpSummary summary = SolveTight(problem, &reference);
     ASSERT_TRUE(summary.ok()) << summary.BriefReport();
     int active = 0;
     for (int i = 0; i < 2; ++i) {
@@ -233,13 +234,7 @@ TEST(CentralizedScenarioKeysTest, ParsesTheCentralizedKeysAndRejectsBadOnes) {
   EXPECT_EQ(c.method, CentralizedMethod::kIpopt);
   EXPECT_EQ(c.sqp_iterations, 5);
   EXPECT_DOUBLE_EQ(c.sqp_tolerance, 0.01);
-  EXPECT_DOUBLE_EQ(c.obstacle_margin, 0.1);
-  EXPECT_DOUBLE_EQ(c.agent_margin, 0.3);
-  EXPECT_EQ(c.prism.sides, 6);
-  EXPECT_DOUBLE_EQ(c.prism.radius, 0.4);
-  EXPECT_DOUBLE_EQ(c.prism.half_height, 2.0);
-  EXPECT_DOUBLE_EQ(c.collision_l2, 100);
-  EXPECT_DOUBLE_EQ(c.collision_l1, 10);
+  testing::ExpectKeepOutKeys(c, 2.0);
   const CentralizedMpcOptions o = CentralizedMpcOptionsFor(s);
   EXPECT_EQ(o.method, CentralizedMethod::kIpopt);
   EXPECT_EQ(o.prism.sides, 6);

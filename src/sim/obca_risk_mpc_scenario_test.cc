@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "scenario_keys_test_util.h"
 #include "swarmpc/control/obca_risk_mpc.h"
 #include "swarmpc/control/perception.h"
 #include "swarmpc/dynamics/multirotor_model.h"
@@ -303,13 +304,7 @@ TEST(ObcaRiskScenarioKeysTest, ParsesRiskOrcaSubsetAndCentralizedKeys) {
   EXPECT_DOUBLE_EQ(o.sensing_radius, 4.0);
   EXPECT_EQ(o.max_neighbors, 3);
   EXPECT_TRUE(o.share_plans);
-  EXPECT_DOUBLE_EQ(o.obstacle_margin, 0.1);
-  EXPECT_DOUBLE_EQ(o.agent_margin, 0.3);
-  EXPECT_EQ(o.prism.sides, 6);
-  EXPECT_DOUBLE_EQ(o.prism.radius, 0.4);
-  EXPECT_DOUBLE_EQ(o.prism.half_height, 0.8);
-  EXPECT_DOUBLE_EQ(o.collision_l2, 100.0);
-  EXPECT_DOUBLE_EQ(o.collision_l1, 10.0);
+  testing::ExpectKeepOutKeys(o, 0.8);
   EXPECT_DOUBLE_EQ(o.ipopt.time_budget_s, 0.5);
   std::string error;
   EXPECT_TRUE(o.IsValid(&error)) << error;

@@ -80,13 +80,10 @@ OcpQp FireflyTrackingQp(int horizon, const State& x0, const Vec3& goal) {
     const MatA weight = k == horizon ? P : Q;
     st.Q = k == 0 ? MatA::Zero() : MatA(2.0 * weight);
     st.q = k == 0 ? Eigen::VectorXd::Zero(kNx) : Eigen::VectorXd(-2.0 * weight * x_ref);
-    if (k < horizon) {
+    if (k < horizon) {  // c, r and S keep the zeros of Resize
       st.A = model.A;
       st.B = model.B;
-      st.c = Eigen::VectorXd::Zero(kNx);
       st.R = 2.0 * R;
-      st.r = Eigen::VectorXd::Zero(kNu);
-      st.S = Eigen::MatrixXd::Zero(kNu, kNx);
       st.u_hi = Input(2.0, 1.0, 1.0, 1.0);
       st.u_lo = -st.u_hi;
     }

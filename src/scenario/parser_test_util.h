@@ -92,4 +92,20 @@ inline void ExpectAgentListErrors(const std::vector<ErrorCase>& cases) {
   ExpectErrors(AgentList, cases);
 }
 
+/// A `--set` assignment that must fail, and the key and message of its error.
+struct SetErrorCase {
+  std::string assignment;
+  std::string key;
+  std::string message;
+};
+
+/// Expects `yaml`, with each case's assignment as its only override, to fail with the case's
+/// key and message, reported at line 0 of "--set".
+inline void ExpectSetErrors(const std::string& yaml, const std::vector<SetErrorCase>& cases) {
+  for (const SetErrorCase& c : cases) {
+    SCOPED_TRACE(c.assignment);
+    ExpectError(yaml, 0, c.key, c.message, {ParseOverride(c.assignment)}, "--set");
+  }
+}
+
 }  // namespace swarmpc::testing

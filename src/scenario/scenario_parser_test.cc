@@ -330,14 +330,14 @@ TEST(ScenarioParserTest, StartsAndGoalsMustClearObstacles) {
   const std::string world =
       "world:\n  obstacles:\n    - box: {center: [5, 5, 5], size: [4, 4, 4]}\n";
   const auto in_world = [&](const std::string& agents) { return WithAgents(world, agents); };
-  ExpectErrors(in_world,
-               {
-                   {"  - {name: a, start: [5, 5, 5], goal: [1, 1, 1]}\n", 7, "agents[0].start",
-                    "start is within body radius of obstacle 0"},
-                   // 0.2 m outside the +x face: outside the box but within the 0.32 m body radius.
-                   {"  - {name: a, start: [1, 1, 1], goal: [7.2, 5, 5]}\n", 7, "agents[0].goal",
-                    "goal is within body radius of obstacle 0"},
-               });
+  const std::vector<ErrorCase> errors = {
+      {"  - {name: a, start: [5, 5, 5], goal: [1, 1, 1]}\n", 7, "agents[0].start",
+       "start is within body radius of obstacle 0"},
+      // 0.2 m outside the +x face: outside the box but within the 0.32 m body radius.
+      {"  - {name: a, start: [1, 1, 1], goal: [7.2, 5, 5]}\n", 7, "agents[0].goal",
+       "goal is within body radius of obstacle 0"},
+  };
+  ExpectErrors(in_world, errors);
   EXPECT_NO_THROW(
       ParseScenario(in_world("  - {name: a, start: [1, 1, 1], goal: [7.4, 5, 5]}\n"), "t.yaml"));
 }
@@ -345,12 +345,13 @@ TEST(ScenarioParserTest, StartsAndGoalsMustClearObstacles) {
 TEST(ScenarioParserTest, StartsAndGoalsMustBeInsideTheBounds) {
   const std::string world = "world:\n  bounds: {min: [-5, -5, 0], max: [5, 5, 5]}\n";
   const auto in_world = [&](const std::string& agents) { return WithAgents(world, agents); };
-  ExpectErrors(in_world, {
-                             {"  - {name: a, start: [6, 0, 1], goal: [1, 1, 1]}\n", 6,
-                              "agents[0].start", "outside the world bounds"},
-                             {"  - {name: a, start: [0, 0, 1], goal: [1, 1, -0.1]}\n", 6,
-                              "agents[0].goal", "outside the world bounds"},
-                         });
+  const std::vector<ErrorCase> errors = {
+      {"  - {name: a, start: [6, 0, 1], goal: [1, 1, 1]}\n", 6, "agents[0].start",
+       "outside the world bounds"},
+      {"  - {name: a, start: [0, 0, 1], goal: [1, 1, -0.1]}\n", 6, "agents[0].goal",
+       "outside the world bounds"},
+  };
+  ExpectErrors(in_world, errors);
   // On the boundary is inside (the ground start of single-hover).
   EXPECT_NO_THROW(
       ParseScenario(in_world("  - {name: a, start: [0, 0, 0], goal: [5, 5, 5]}\n"), "t.yaml"));
@@ -505,49 +506,45 @@ TEST(ScenarioParserTest, OrcaRangeErrorsNameFileLineAndKey) {
   const auto orca = [&](const std::string& entry) {
     return OneAgent("controller:\n  type: orca-mpc\n  orca:\n    " + entry + "\n");
   };
-  ExpectErrors(
-      orca,
-      {
-          {"tau: 0", 6, "controller.orca.tau", "must be > 0, got 0"},
-          {"tau: -1", 6, "controller.orca.tau", "must be > 0, got -1"},
-          {"tau_min: 0", 6, "controller.orca.tau_min", "must be > 0"},
-          {"z_scale: 0.99", 6, "controller.orca.z_scale", "must be in [1, 10], got 0.99"},
-          {"z_scale: 10.5", 6, "controller.orca.z_scale", "must be in [1, 10]"},
-          {"z_scale: .inf", 6, "controller.orca.z_scale", "must be a finite number"},
-          {"max_neighbors: 0", 6, "controller.orca.max_neighbors",
-           "must be an integer in 1..64, got 0"},
-          {"max_neighbors: 65", 6, "controller.orca.max_neighbors",
-           "must be an integer in 1..64, got 65"},
-          {"max_neighbors: 2.5", 6, "controller.orca.max_neighbors", "expected an integer"},
-          {"max_obstacles: -1", 6, "controller.orca.max_obstacles",
-           "must be an integer in 0..64, got -1"},
-          {"max_obstacles: 65", 6, "controller.orca.max_obstacles", "0..64"},
-          {"right_hand_bias: 0.5", 6, "controller.orca.right_hand_bias",
-           "must be in [0, 0.5) rad, got 0.5"},
-          {"right_hand_bias: -0.1", 6, "controller.orca.right_hand_bias",
-           "must be in [0, 0.5) rad, got -0.1"},
-          {"agent_margin: -0.1", 6, "controller.orca.agent_margin", "must be >= 0"},
-          {"obstacle_margin: -0.1", 6, "controller.orca.obstacle_margin", "must be >= 0"},
-          {"sensing_radius: 0", 6, "controller.orca.sensing_radius", "must be > 0"},
-          {"planner_resolution: 0", 6, "controller.orca.planner_resolution", "must be > 0"},
-          {"share_plans: yes", 6, "controller.orca.share_plans", "expected true or false"},
-          {"penalty: {l2: 0, l1: 0}", 6, "controller.orca.penalty", "l2 and l1 must not both be 0"},
-          {"penalty: {l2: -1}", 6, "controller.orca.penalty.l2", "must be >= 0"},
-          {"penalty: {l3: 1}", 6, "controller.orca.penalty.l3", "unknown key"},
-          {"penalty: 5", 6, "controller.orca.penalty", "expected a mapping"},
-          {"tua: 1", 6, "controller.orca.tua", "unknown key (did you mean 'tau'?)"},
-          {"max_neighbours: 4", 6, "controller.orca.max_neighbours",
-           "did you mean 'max_neighbors'"},
-      });
+  const std::vector<ErrorCase> orca_errors = {
+      {"tau: 0", 6, "controller.orca.tau", "must be > 0, got 0"},
+      {"tau: -1", 6, "controller.orca.tau", "must be > 0, got -1"},
+      {"tau_min: 0", 6, "controller.orca.tau_min", "must be > 0"},
+      {"z_scale: 0.99", 6, "controller.orca.z_scale", "must be in [1, 10], got 0.99"},
+      {"z_scale: 10.5", 6, "controller.orca.z_scale", "must be in [1, 10]"},
+      {"z_scale: .inf", 6, "controller.orca.z_scale", "must be a finite number"},
+      {"max_neighbors: 0", 6, "controller.orca.max_neighbors",
+       "must be an integer in 1..64, got 0"},
+      {"max_neighbors: 65", 6, "controller.orca.max_neighbors",
+       "must be an integer in 1..64, got 65"},
+      {"max_neighbors: 2.5", 6, "controller.orca.max_neighbors", "expected an integer"},
+      {"max_obstacles: -1", 6, "controller.orca.max_obstacles",
+       "must be an integer in 0..64, got -1"},
+      {"max_obstacles: 65", 6, "controller.orca.max_obstacles", "0..64"},
+      {"right_hand_bias: 0.5", 6, "controller.orca.right_hand_bias",
+       "must be in [0, 0.5) rad, got 0.5"},
+      {"right_hand_bias: -0.1", 6, "controller.orca.right_hand_bias",
+       "must be in [0, 0.5) rad, got -0.1"},
+      {"agent_margin: -0.1", 6, "controller.orca.agent_margin", "must be >= 0"},
+      {"obstacle_margin: -0.1", 6, "controller.orca.obstacle_margin", "must be >= 0"},
+      {"sensing_radius: 0", 6, "controller.orca.sensing_radius", "must be > 0"},
+      {"planner_resolution: 0", 6, "controller.orca.planner_resolution", "must be > 0"},
+      {"share_plans: yes", 6, "controller.orca.share_plans", "expected true or false"},
+      {"penalty: {l2: 0, l1: 0}", 6, "controller.orca.penalty", "l2 and l1 must not both be 0"},
+      {"penalty: {l2: -1}", 6, "controller.orca.penalty.l2", "must be >= 0"},
+      {"penalty: {l3: 1}", 6, "controller.orca.penalty.l3", "unknown key"},
+      {"penalty: 5", 6, "controller.orca.penalty", "expected a mapping"},
+      {"tua: 1", 6, "controller.orca.tua", "unknown key (did you mean 'tau'?)"},
+      {"max_neighbours: 4", 6, "controller.orca.max_neighbours", "did you mean 'max_neighbors'"},
+      // tau_min > tau is reported at tau_min when it was written, else at tau (the default
+      // tau_min, 0.5 s, exceeds it).
+      {"tau: 1\n    tau_min: 1.5", 7, "controller.orca.tau_min",
+       "tau_min (1.5) must be <= tau (1)"},
+      {"tau: 0.3", 6, "controller.orca.tau",
+       "tau_min (0.5) must be <= tau (0.3); lower tau_min too"},
+  };
+  ExpectErrors(orca, orca_errors);
   ExpectError(OneAgent("controller: {orca: 3}\n"), 3, "controller.orca", "expected a mapping");
-  // tau_min > tau is reported at tau_min when it was written, else at tau (the default
-  // tau_min, 0.5 s, exceeds it).
-  ExpectErrors(orca, {
-                         {"tau: 1\n    tau_min: 1.5", 7, "controller.orca.tau_min",
-                          "tau_min (1.5) must be <= tau (1)"},
-                         {"tau: 0.3", 6, "controller.orca.tau",
-                          "tau_min (0.5) must be <= tau (0.3); lower tau_min too"},
-                     });
   // orca belongs to the ORCA types only.
   for (const char* type : {"tracking", "centralized", "centralized-joint"}) {
     SCOPED_TRACE(type);
@@ -704,51 +701,17 @@ TEST(ScenarioOverrideTest, OverridesReplaceAndCreateValues) {
 }
 
 TEST(ScenarioOverrideTest, BadOverridesNameSet) {
-  ExpectErrors({
-      {kMinimal,
-       0,
-       "agents[5]",
-       "past the end of the list",
-       {ParseOverride("agents.5.goal=[1, 1, 1]")},
-       "--set"},
-      {kMinimal,
-       0,
-       "controller.dt",
-       "must be > 0, got -1 (from --set controller.dt=-1)",
-       {ParseOverride("controller.dt=-1")},
-       "--set"},
-      {kMinimal,
-       0,
-       "controller.bogus",
-       "unknown key",
-       {ParseOverride("controller.bogus=1")},
-       "--set"},
-      {kMinimal,
-       0,
-       "agents[0].goal",
-       "not valid YAML",
-       {ParseOverride("agents.0.goal=[1, 2")},
-       "--set"},
-      {kMinimal,
-       0,
-       "agents[0].goal",
-       "expected a list of 3 numbers, got 2 items",
-       {ParseOverride("agents.0.goal=[1, 2]")},
-       "--set"},
-      {kMinimal,
-       0,
-       "agents[0].goal[1]",
-       "expected a number",
-       {ParseOverride("agents.0.goal=[1, x, 3]")},
-       "--set"},
-      {kMinimal, 0, "name", "cannot set 'x'", {ParseOverride("name.x=1")}, "--set"},
-      {kMinimal,
-       0,
-       "agents.first",
-       "not a list index",
-       {ParseOverride("agents.first.goal=[1, 1, 1]")},
-       "--set"},
-  });
+  const std::vector<SetErrorCase> errors = {
+      {"agents.5.goal=[1, 1, 1]", "agents[5]", "past the end of the list"},
+      {"controller.dt=-1", "controller.dt", "must be > 0, got -1 (from --set controller.dt=-1)"},
+      {"controller.bogus=1", "controller.bogus", "unknown key"},
+      {"agents.0.goal=[1, 2", "agents[0].goal", "not valid YAML"},
+      {"agents.0.goal=[1, 2]", "agents[0].goal", "expected a list of 3 numbers, got 2 items"},
+      {"agents.0.goal=[1, x, 3]", "agents[0].goal[1]", "expected a number"},
+      {"name.x=1", "name", "cannot set 'x'"},
+      {"agents.first.goal=[1, 1, 1]", "agents.first", "not a list index"},
+  };
+  ExpectSetErrors(kMinimal, errors);
   // An error about a node that contains an overridden key keeps the file and line.
   ExpectError(AgentList("  - {formation: circle, count: 6, radius: 4, center: [0, 0, 2]}\n"), 4,
               "agents[0]",

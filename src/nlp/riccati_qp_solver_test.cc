@@ -47,6 +47,20 @@ testing::RandomOcpQpOptions VariedOptions(int trial) {
   return o;
 }
 
+/// Degenerate instances: the reference trajectory on (almost) all of its bounds, two general
+/// rows per stage and large linear terms.
+testing::RandomOcpQpOptions DegenerateOptions(int trial) {
+  return {
+      .horizon = 2 + trial % 8,
+      .nx = 2 + trial % 4,
+      .nu = 1 + trial % 3,
+      .ng = 2,
+      .bound_probability = 1.0,
+      .margin = 1e-3,  // the reference trajectory sits (almost) on its bounds
+      .linear_cost_scale = 10.0,
+  };
+}
+
 /// The firefly tracking QP as the tracking MPC builds it, from the dynamics layer: ZOH hover
 /// model at dt 0.1 s, horizon `horizon`, the default diagonal weights (doubled: the QP has no
 /// ½), soft bounds on velocity (1.5, 1.5, 0.5 m/s), angles (0.3 rad) and rates (0.5 rad/s)
@@ -172,16 +186,7 @@ TEST(RiccatiQpSolverTest, DegenerateProblems) {
   RiccatiQpSolver riccati;
   IpoptQpSolver ipopt;
   for (int trial = 0; trial < 40; ++trial) {
-    const testing::RandomOcpQpOptions o{
-        .horizon = 2 + trial % 8,
-        .nx = 2 + trial % 4,
-        .nu = 1 + trial % 3,
-        .ng = 2,
-        .bound_probability = 1.0,
-        .margin = 1e-3,  // the reference trajectory sits (almost) on its bounds
-        .linear_cost_scale = 10.0,
-    };
-    OcpQp qp = testing::RandomOcpQp(o, rng);
+    OcpQp qp = testing::RandomOcpQp(DegenerateOptions(trial), rng);
     // Redundant rows: duplicate each stage's first general row (same bounds) and add a row
     // implied by the input box.
     for (int k = 0; k < qp.horizon(); ++k) {

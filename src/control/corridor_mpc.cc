@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/control/corridor_qp_problem.h"
 
 namespace swarmpc {
@@ -20,30 +21,22 @@ CorridorSpec CorridorSpecForVehicle(const CorridorSpec& spec, const VehicleParam
 }
 
 bool CorridorMpcOptions::IsValid(std::string* error) const {
-  auto fail = [error](const std::string& what) {
-    if (error != nullptr) *error = what;
-    return false;
-  };
   if (!tracking.IsValid(error)) return false;
   const CorridorSpec& c = corridor;
-  if (!(c.agent_margin >= 0) || !(c.obstacle_margin >= 0)) return fail("margins must be >= 0");
-  if (!(c.z_scale >= 1.0)) return fail("z_scale must be >= 1");
-  if (!(c.sensing_radius > 0)) return fail("sensing_radius must be > 0");
+  if (!(c.agent_margin >= 0) || !(c.obstacle_margin >= 0))
+    return Invalid(error, "margins must be >= 0");
+  if (!(c.z_scale >= 1.0)) return Invalid(error, "z_scale must be >= 1");
+  if (!(c.sensing_radius > 0)) return Invalid(error, "sensing_radius must be > 0");
   if (c.max_neighbors < 1 || c.max_obstacles < 0) {
-    return fail("max_neighbors must be >= 1 and max_obstacles >= 0");
+    return Invalid(error, "max_neighbors must be >= 1 and max_obstacles >= 0");
   }
-  if (!(c.penalty > 0) || !std::isfinite(c.penalty)) return fail("penalty must be > 0");
+  if (!(c.penalty > 0) || !std::isfinite(c.penalty)) return Invalid(error, "penalty must be > 0");
   if (!(c.right_hand_bias >= 0 && c.right_hand_bias < 0.5)) {
-    return fail("right_hand_bias must be in [0, 0.5)");
+    return Invalid(error, "right_hand_bias must be in [0, 0.5)");
   }
-  if (!(c.planner_resolution > 0)) return fail("planner_resolution must be > 0");
-  if (threads < 0) return fail("threads must be >= 0");
-  if (!(risk.alpha > 0 && risk.alpha < 1)) return fail("risk alpha must be in (0, 1)");
-  if (!(risk.theta >= 0) || !(risk.max_margin >= 0)) {
-    return fail("risk theta and max_margin must be >= 0");
-  }
-  if (risk.samples < 1) return fail("risk samples must be >= 1");
-  return true;
+  if (!(c.planner_resolution > 0)) return Invalid(error, "planner_resolution must be > 0");
+  if (threads < 0) return Invalid(error, "threads must be >= 0");
+  return risk.IsValid(error);
 }
 
 std::shared_ptr<const PathPlanner> CorridorMpcOptions::MakePathPlanner(
@@ -61,9 +54,8 @@ namespace {
 std::shared_ptr<const CorridorQpProblem> MakeCorridorProblem(const VehicleParams& vehicle,
                                                              const WorldSpec& world, int num_agents,
                                                              const CorridorMpcOptions& options) {
-  std::string error;
   if (num_agents < 1) throw std::invalid_argument("corridor-mpc: needs at least one agent");
-  if (!options.IsValid(&error)) throw std::invalid_argument("corridor-mpc: " + error);
+  RequireValid(options, "corridor-mpc");
   return std::make_shared<const CorridorQpProblem>(vehicle, world, options);
 }
 

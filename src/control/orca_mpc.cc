@@ -33,12 +33,7 @@ bool OrcaMpcOptions::IsValid(std::string* error) const {
   }
   if (!(o.planner_resolution > 0)) return Invalid(error, "planner_resolution must be > 0");
   if (threads < 0) return Invalid(error, "threads must be >= 0");
-  if (!(risk.alpha > 0 && risk.alpha < 1)) return Invalid(error, "risk alpha must be in (0, 1)");
-  if (!(risk.theta >= 0) || !(risk.max_margin >= 0)) {
-    return Invalid(error, "risk theta and max_margin must be >= 0");
-  }
-  if (risk.samples < 1) return Invalid(error, "risk samples must be >= 1");
-  return true;
+  return risk.IsValid(error);
 }
 
 std::shared_ptr<const PathPlanner> OrcaMpcOptions::MakePathPlanner(const WorldSpec& world) const {

@@ -2,6 +2,10 @@
 // (docs/risk.md).
 #pragma once
 
+#include <string>
+
+#include "swarmpc/common/check.h"
+
 namespace swarmpc {
 
 /// How collision constraints treat the uncertainty of the others' motion (docs/risk.md).
@@ -20,6 +24,16 @@ struct RiskSpec {
   double theta = 0.001;     ///< Wasserstein radius [m] ≥ 0 (`dr-cvar`)
   int samples = 10;         ///< N ≥ 1 error samples per look-ahead step
   double max_margin = 1.0;  ///< [m] ≥ 0, cap on the tightening of one constraint
+
+  /// Checks the ranges above; on failure says why in `error` (may be null).
+  bool IsValid(std::string* error) const {
+    if (!(alpha > 0 && alpha < 1)) return Invalid(error, "risk alpha must be in (0, 1)");
+    if (!(theta >= 0) || !(max_margin >= 0)) {
+      return Invalid(error, "risk theta and max_margin must be >= 0");
+    }
+    if (samples < 1) return Invalid(error, "risk samples must be >= 1");
+    return true;
+  }
 };
 
 }  // namespace swarmpc

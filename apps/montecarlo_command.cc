@@ -375,11 +375,11 @@ int RunMonteCarloCommand(const MonteCarloArgs& args) {
   const Scenario scenario =
       LoadScenario(args.scenario, CollectOverrides(args.sets, args.controller, args.seed));
   const bool risk_given = !risks.empty();
-  if (risk_given && scenario.controller.type != "orca-mpc" &&
-      scenario.controller.type != "obca-risk") {
+  const std::string& type = scenario.controller.type;
+  if (risk_given && type != "orca-mpc" && type != "corridor-mpc" && type != "obca-risk") {
     std::fprintf(stderr,
                  "warning: --risk: controller type '%s' does not use controller.risk (only "
-                 "orca-mpc and obca-risk do); the risk types will fly alike\n",
+                 "orca-mpc, corridor-mpc and obca-risk do); the risk types will fly alike\n",
                  scenario.controller.type.c_str());
   }
   const fs::path out =

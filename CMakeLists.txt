@@ -24,7 +24,6 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(TBB REQUIRED)          # the decentralised controllers' thread pool
-find_package(nanoflann REQUIRED)    # k-d tree: neighbours a drone can sense
 find_package(PkgConfig REQUIRED)
 # Debian's IPOPT 3.11 ships only a pkg-config file (headers under coin/).
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
@@ -63,7 +62,7 @@ target_include_directories(swarmpc PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(swarmpc
   PUBLIC Eigen3::Eigen Threads::Threads
-  PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT TBB::tbb nanoflann::nanoflann
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::IPOPT TBB::tbb
           $<BUILD_INTERFACE:swarmpc_warnings>)
 target_compile_definitions(swarmpc PRIVATE SWARMPC_VERSION="${PROJECT_VERSION}")
 set_target_properties(swarmpc PROPERTIES POSITION_INDEPENDENT_CODE ON)

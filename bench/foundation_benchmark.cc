@@ -1,8 +1,15 @@
-// Baseline figures of the foundation: physics step, safety check, tracking MPC with IPOPT.
+// Baseline figures of the foundation: physics step, safety check, neighbour index, tracking MPC
+// with IPOPT.
 //   build/swarmpc_benchmarks --benchmark_filter=. --benchmark_repetitions=5
 #include <benchmark/benchmark.h>
 
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
 #include "swarmpc/control/tracking_mpc.h"
+#include "swarmpc/geometry/neighbor_index.h"
 #include "swarmpc/sim/multirotor_plant.h"
 #include "swarmpc/sim/safety_monitor.h"
 
@@ -33,6 +40,28 @@ void BM_SafetyCheck(benchmark::State& state) {
   state.SetComplexityN(n);
 }
 BENCHMARK(BM_SafetyCheck)->Arg(6)->Arg(32)->Arg(128);
+
+/// What a decentralised controller's step asks of the neighbour index: a rebuild over n drones
+/// on a sphere 1.5 m apart, then every drone's 3K = 30 nearest within the 10 m sensing radius.
+void BM_NeighborIndexStep(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const double radius = 1.5 * std::sqrt(n / (4.0 * std::numbers::pi));
+  std::mt19937 rng(1);
+  std::normal_distribution<double> g;
+  std::vector<Vec3> positions(static_cast<size_t>(n));
+  for (Vec3& p : positions) p = radius * Vec3(g(rng), g(rng), g(rng)).normalized();
+  NeighborIndex index;
+  std::vector<int> found;
+  for (auto _ : state) {
+    index.Build(positions);
+    for (int i = 0; i < n; ++i) {
+      index.Nearest(positions[static_cast<size_t>(i)], 30, 10.0, i, &found);
+      benchmark::DoNotOptimize(found.data());
+    }
+  }
+  state.SetComplexityN(n);
+}
+BENCHMARK(BM_NeighborIndexStep)->Arg(64)->Arg(1024)->Unit(benchmark::kMicrosecond);
 
 /// One tracking MPC step per benchmark iteration on backend `solver`, closed loop on the linear
 /// model (the flight restarts at the goal, so cold-ish and warm solves mix).

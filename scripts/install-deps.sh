@@ -10,7 +10,6 @@ PACKAGES=(
   libyaml-cpp-dev          # scenario files
   libcli11-dev             # command line
   libtbb-dev               # thread pool of the decentralised controllers
-  libnanoflann-dev         # k-d tree for neighbour queries
   nlohmann-json3-dev       # metrics.json
   libgtest-dev libgmock-dev googletest  # tests
   libbenchmark-dev         # benchmarks

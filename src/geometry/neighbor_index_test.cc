@@ -11,8 +11,8 @@
 namespace swarmpc {
 namespace {
 
-/// Squared distance summed x, y, z in that order, as nanoflann's L2 metric does, so that exact
-/// ties in the reference are exact ties in the index too.
+/// Squared distance summed x, y, z in that order, as the index does, so that exact ties in the
+/// reference are exact ties in the index too.
 double SquaredDistance(const Vec3& a, const Vec3& b) {
   const double dx = a.x() - b.x(), dy = a.y() - b.y(), dz = a.z() - b.z();
   return dx * dx + dy * dy + dz * dz;
@@ -74,6 +74,32 @@ int CompareWithReference(const std::vector<Vec3>& points, const std::vector<int>
   return compared;
 }
 
+/// Queries of `points` at each of `queries` (excluding none, index 0 and index 17 in turn) for
+/// every k and radius against the reference; the mismatches, the first five reported.
+int TieMismatches(const std::vector<Vec3>& points, const std::vector<Vec3>& queries,
+                  const std::vector<int>& ks, const std::vector<double>& radii) {
+  NeighborIndex index;
+  index.Build(points);
+  int mismatches = 0;
+  std::vector<int> got;
+  for (const Vec3& q : queries) {
+    for (const int k : ks) {
+      for (const double radius : radii) {
+        for (const int exclude : {-1, 0, 17}) {
+          index.Nearest(q, k, radius, exclude, &got);
+          const std::vector<int> want = BruteForceNearest(points, q, k, radius, exclude);
+          if (got != want && ++mismatches <= 5) {
+            ADD_FAILURE() << "query " << q.transpose() << " k " << k << " radius " << radius
+                          << " exclude " << exclude << ": got " << ::testing::PrintToString(got)
+                          << ", want " << ::testing::PrintToString(want);
+          }
+        }
+      }
+    }
+  }
+  return mismatches;
+}
+
 TEST(NeighborIndexTest, MatchesBruteForceOnRandomPointSets) {
   std::mt19937 rng(20261216);
   const std::vector<int> ks = {1, 3, 10, 64, 5000};
@@ -121,32 +147,41 @@ TEST(NeighborIndexTest, TiesAreBrokenBySmallerIndex) {
   }
   std::mt19937 rng(7);
   std::shuffle(points.begin(), points.end(), rng);
-  NeighborIndex index;
-  index.Build(points);
   std::vector<Vec3> queries;
   for (const Vec3& p : points) queries.push_back(p);
   for (int i = 0; i < 60; ++i) {
     queries.push_back(points[static_cast<std::size_t>(i)] + Vec3(0.5, 0.5, 0.5));
     queries.push_back(points[static_cast<std::size_t>(i)] + Vec3(0.5, 0.0, 0.0));
   }
-  int mismatches = 0;
-  std::vector<int> got;
-  for (const Vec3& q : queries) {
-    for (const int k : {1, 2, 3, 4, 5, 7, 10, 13, 19, 27}) {
-      for (const double radius : {1.0, 1.5, 2.0, 1e9}) {
-        for (const int exclude : {-1, 0, 17}) {
-          index.Nearest(q, k, radius, exclude, &got);
-          const std::vector<int> want = BruteForceNearest(points, q, k, radius, exclude);
-          if (got != want && ++mismatches <= 5) {
-            ADD_FAILURE() << "query " << q.transpose() << " k " << k << " radius " << radius
-                          << " exclude " << exclude << ": got " << ::testing::PrintToString(got)
-                          << ", want " << ::testing::PrintToString(want);
-          }
-        }
-      }
+  EXPECT_EQ(
+      TieMismatches(points, queries, {1, 2, 3, 4, 5, 7, 10, 13, 19, 27}, {1.0, 1.5, 2.0, 1e9}), 0);
+}
+
+TEST(NeighborIndexTest, TiesAreExactWhereDistancesRound) {
+  // Ties the tree must not lose to rounding in its pruning: a lattice of spacing 0.1 (not a
+  // binary fraction) queried at its points and near them, and a line of points each ten times
+  // coincident, queried off the line.
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> jitter(-0.5, 0.5);
+  std::vector<Vec3> lattice;
+  for (int x = 0; x < 3; ++x) {
+    for (int y = 0; y < 3; ++y) {
+      for (int z = 0; z < 3; ++z) lattice.emplace_back(0.1 * x, 0.1 * y, 0.1 * z);
     }
   }
-  EXPECT_EQ(mismatches, 0);
+  std::shuffle(lattice.begin(), lattice.end(), rng);
+  std::vector<Vec3> line;
+  for (int i = 0; i < 200; ++i) line.emplace_back(i % 20, 0, 0);
+  for (const std::vector<Vec3>* points : {&lattice, &line}) {
+    std::vector<Vec3> queries;
+    for (const Vec3& p : *points) {
+      queries.push_back(p);
+      queries.push_back(p + Vec3(jitter(rng), jitter(rng), jitter(rng)));
+      queries.push_back(p + Vec3(0.125, 0.125, 0.125));
+      queries.push_back(p + Vec3(0.5, 0.5, 0.5));
+    }
+    EXPECT_EQ(TieMismatches(*points, queries, {1, 2, 5, 10, 30}, {0.5, 1.5, 1e9}), 0);
+  }
 }
 
 TEST(NeighborIndexTest, CoincidentPointsAreOrderedByIndex) {

@@ -1,5 +1,6 @@
 // The shared decentralised MPC: its contract with any per-drone problem (fallback, brake after a
-// throw, hover thrust instead of a non-finite command) and an allocation-free control loop.
+// throw, hover thrust instead of a non-finite command). Its allocation-free control loop is
+// tested in step_mallocs_test.cc.
 #include "swarmpc/control/decentralized_mpc.h"
 
 #include <gtest/gtest.h>
@@ -9,11 +10,7 @@
 #include <new>
 #include <vector>
 
-// Counting malloc calls (this test binary only).
-#include "../common/malloc_counter_test_util.h"
-#include "swarmpc/control/orca_mpc.h"
 #include "swarmpc/dynamics/vehicle.h"
-#include "swarmpc/geometry/neighbor_index.h"
 
 namespace swarmpc {
 namespace {
@@ -131,65 +128,6 @@ TEST(DecentralizedMpcTest, StepDroneFillsOnlyItsDroneAndBroadcastsItsPlan) {
   EXPECT_EQ(broadcast.pos.size(), static_cast<size_t>(problem->tracking_options().horizon) + 1);
   EXPECT_EQ(broadcast.pos[0], Vec3(3, 0, 3));
   EXPECT_EQ(mpc.tick(), 8);
-}
-
-#ifdef SWARMPC_COUNT_MALLOC
-/// Heap allocations of one `NeighborIndex::Build` of `n` points (nanoflann's tree and pool are
-/// rebuilt on every build).
-long IndexBuildMallocs(size_t n) {
-  std::vector<Vec3> points(n);
-  for (size_t i = 0; i < n; ++i) points[i] = Vec3(static_cast<double>(i), 0.0, 3.0);
-  NeighborIndex index;
-  index.Build(points);
-  g_mallocs = 0;
-  g_count_mallocs = true;
-  index.Build(points);
-  g_count_mallocs = false;
-  return g_mallocs;
-}
-
-/// Heap allocations per `Step` of `orca-mpc` on four drones crossing a square, after
-/// `warm_up` steps, over `steps` steps (the states follow the linear model).
-long OrcaMpcStepMallocs(int threads, bool share_plans, RiskType risk, int warm_up, int steps) {
-  OrcaMpcOptions options;
-  options.threads = threads;
-  options.orca.share_plans = share_plans;
-  options.risk.type = risk;
-  OrcaMpc mpc(FireflyParams(), WorldSpec{}, 4, options);
-  std::vector<State> x = {Hover({0, 0, 3}), Hover({6, 0, 3}), Hover({6, 6, 3}), Hover({0, 6, 3})};
-  const std::vector<Vec3> goals = {{6, 6, 3}, {0, 6, 3}, {0, 0, 3}, {6, 0, 3}};
-  const DiscreteLinearModel& model = mpc.problem().tracking().model();
-  DecentralizedMpcResult result;
-  long mallocs = 0;
-  for (int k = 0; k < warm_up + steps; ++k) {
-    const bool counted = k >= warm_up;
-    g_mallocs = 0;
-    g_count_mallocs = counted;
-    mpc.Step(x, goals, 0.1 * k, nullptr, &result);
-    g_count_mallocs = false;
-    if (counted) mallocs += g_mallocs;
-    EXPECT_EQ(result.failures, 0) << "step " << k;
-    for (size_t i = 0; i < x.size(); ++i) {
-      x[i] = model.A * x[i] + model.B * (result.wrenches[i] - model.u_eq);
-    }
-  }
-  return mallocs;
-}
-#endif
-
-TEST(DecentralizedMpcTest, OrcaMpcStepAllocatesOnlyTheNeighbourIndexAfterWarmUp) {
-#ifndef SWARMPC_COUNT_MALLOC
-  GTEST_SKIP() << "malloc is not countable under AddressSanitizer";
-#else
-  // The k-d tree (geometry/, nanoflann) is rebuilt every step; nothing else allocates, on one
-  // thread or on two (oneTBB reuses its task storage).
-  constexpr int kSteps = 10;
-  const long index = IndexBuildMallocs(4);
-  EXPECT_EQ(OrcaMpcStepMallocs(1, false, RiskType::kDeterministic, 5, kSteps), kSteps * index);
-  EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kDeterministic, 5, kSteps), kSteps * index);
-  EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kCvar, 5, kSteps), kSteps * index);
-  EXPECT_EQ(OrcaMpcStepMallocs(2, true, RiskType::kCvar, 5, kSteps), kSteps * index);
-#endif
 }
 
 }  // namespace

@@ -2,7 +2,6 @@
 #pragma once
 
 #include <limits>
-#include <utility>
 #include <vector>
 
 #include "swarmpc/control/controller.h"
@@ -11,16 +10,18 @@ namespace swarmpc::internal {
 
 /// Moves drone i's wrench, fallback flag and predicted positions of `result` (a
 /// `CentralizedMpcResult` or `DecentralizedMpcResult`: fields wrenches, fallback, predicted,
-/// solve_times_s, failures) into `commands`, its solve times and failures into `stats`.
+/// solve_times_s, failures) into `commands`, its solve times and failures into `stats`. The
+/// vectors are swapped: `result` keeps the storage `commands` and `stats` had, for the next
+/// step to reuse.
 template <class Result>
 void MoveToCommands(Result* result, std::vector<AgentCommand>* commands, ControlStepStats* stats) {
   for (size_t i = 0; i < commands->size() && i < result->wrenches.size(); ++i) {
     AgentCommand& c = (*commands)[i];
     c.wrench = result->wrenches[i];
     c.fallback = result->fallback[i] != 0;
-    c.predicted_positions = std::move(result->predicted[i]);
+    c.predicted_positions.swap(result->predicted[i]);
   }
-  stats->solve_times_s = std::move(result->solve_times_s);
+  stats->solve_times_s.swap(result->solve_times_s);
   stats->solver_failures = result->failures;
 }
 

@@ -26,11 +26,13 @@ class TrackingSwarmController final : public SwarmController {
     stats->solver_failures = 0;
     for (size_t i = 0; i < mpcs_.size(); ++i) {
       const AgentObservation& agent = observation.agents[i];
-      TrackingMpcResult r = mpcs_[i].Step(agent.state, agent.goal);
+      TrackingMpcResult& r = result_;
+      mpcs_[i].Step(agent.state, agent.goal, &r);
       AgentCommand& command = (*commands)[i];
       command.wrench = r.wrench;
       command.fallback = r.fallback;
-      command.predicted_positions = std::move(r.predicted_positions);
+      // Swapped: the command's old storage is the next drone's scratch.
+      command.predicted_positions.swap(r.predicted_positions);
       stats->solve_times_s.push_back(r.summary.solve_time_s);
       if (r.fallback) ++stats->solver_failures;
     }
@@ -39,6 +41,7 @@ class TrackingSwarmController final : public SwarmController {
 
  private:
   std::vector<TrackingMpc> mpcs_;
+  TrackingMpcResult result_;  // scratch, reused every step
 };
 
 /// One drone's own tracking MPC (no collision avoidance, no plans).
@@ -53,10 +56,11 @@ class TrackingDroneController final : public DroneController {
                std::vector<Vec3>* plan_vel) override {
     const auto start = std::chrono::steady_clock::now();
     const AgentObservation& me = observation.agents.at(static_cast<size_t>(agent_));
-    TrackingMpcResult r = mpc_.Step(me.state, me.goal);
+    TrackingMpcResult& r = result_;
+    mpc_.Step(me.state, me.goal, &r);
     command->wrench = r.wrench;
     command->fallback = r.fallback;
-    command->predicted_positions = std::move(r.predicted_positions);
+    command->predicted_positions.swap(r.predicted_positions);
     stats->solve_times_s.assign(1, r.summary.solve_time_s);
     stats->solver_failures = r.fallback ? 1 : 0;
     plan_pos->clear();
@@ -67,6 +71,7 @@ class TrackingDroneController final : public DroneController {
  private:
   int agent_;
   TrackingMpc mpc_;
+  TrackingMpcResult result_;  // scratch, reused every step
 };
 
 }  // namespace

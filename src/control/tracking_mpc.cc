@@ -118,6 +118,13 @@ Input TrackingMpc::FallbackWrench(const State& measured) const {
 
 TrackingMpcResult TrackingMpc::Step(const State& measured, const Vec3& goal) {
   TrackingMpcResult result;
+  Step(measured, goal, &result);
+  return result;
+}
+
+void TrackingMpc::Step(const State& measured, const Vec3& goal, TrackingMpcResult* result) {
+  result->fallback = false;
+  result->predicted_positions.clear();
   const int N = options_.horizon;
   qp_.x0 = measured;
   State x_ref = State::Zero();
@@ -136,21 +143,20 @@ TrackingMpcResult TrackingMpc::Step(const State& measured, const Vec3& goal) {
   }
   QpSolverOptions solver_options = options_.solver_options;
   solver_options.warm_start = have_solution_;
-  result.summary = solver_->Solve(qp_, solver_options, &solution_);
+  result->summary = solver_->Solve(qp_, solver_options, &solution_);
 
-  const bool ok = result.summary.ok() && solution_.u.size() == static_cast<size_t>(N) &&
+  const bool ok = result->summary.ok() && solution_.u.size() == static_cast<size_t>(N) &&
                   solution_.u[0].allFinite();
   if (!ok) {
     have_solution_ = false;
-    result.fallback = true;
-    result.wrench = FallbackWrench(measured);
-    return result;
+    result->fallback = true;
+    result->wrench = FallbackWrench(measured);
+    return;
   }
   have_solution_ = true;
-  result.wrench = model_.u_eq + Input(solution_.u[0]);
-  result.predicted_positions.reserve(N);
-  for (int k = 1; k <= N; ++k) result.predicted_positions.push_back(solution_.x[k].head<3>());
-  return result;
+  result->wrench = model_.u_eq + Input(solution_.u[0]);
+  result->predicted_positions.reserve(N);
+  for (int k = 1; k <= N; ++k) result->predicted_positions.push_back(solution_.x[k].head<3>());
 }
 
 }  // namespace swarmpc

@@ -58,6 +58,9 @@ class TrackingMpc {
 
   /// One control step from the measured state toward `goal` (reference: hover at goal, yaw 0).
   TrackingMpcResult Step(const State& measured, const Vec3& goal);
+  /// The same step into `result` (overwritten): a warm step allocates nothing when `result`
+  /// is reused.
+  void Step(const State& measured, const Vec3& goal, TrackingMpcResult* result);
 
   const DiscreteLinearModel& model() const { return model_; }
   const OcpQp& qp() const { return qp_; }

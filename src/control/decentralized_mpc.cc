@@ -273,7 +273,7 @@ void DecentralizedMpc::StepOne(int i, const Inputs& in, DecentralizedMpcResult* 
     s.plan_u = d.plan.u;
     Fly(i, problem_->Solve(s, d.data.get()), x0, result);
     result->solve_times_s[is] = SecondsSince(start);
-  } catch (...) {  // only allocation failure can get here: brake this drone
+  } catch (...) {  // allocation failure or an InternalError (a bug): brake this drone, counted
     Brake(i, x0, result);
   }
 }

@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "swarmpc/common/check.h"
+
 namespace swarmpc {
 
 Eigen::MatrixXd AllocationMatrix(const VehicleParams& params) {
@@ -37,11 +39,9 @@ Mixer::Mixer(const VehicleParams& params) {
 }
 
 Input Mixer::WrenchFromRotorSpeeds(const Eigen::VectorXd& omega) const {
-  if (omega.size() != allocation_.cols()) {
-    throw std::invalid_argument("Mixer::WrenchFromRotorSpeeds: " + std::to_string(omega.size()) +
-                                " rotor speeds for " + std::to_string(allocation_.cols()) +
-                                " rotors");
-  }
+  SWARMPC_CHECK(omega.size() == allocation_.cols(),
+                "Mixer::WrenchFromRotorSpeeds: " + std::to_string(omega.size()) +
+                    " rotor speeds for " + std::to_string(allocation_.cols()) + " rotors");
   Input wrench = Input::Zero();
   for (Eigen::Index i = 0; i < allocation_.cols(); ++i) {
     wrench += allocation_.col(i) * (omega(i) * omega(i));

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "swarmpc/common/check.h"
 #include "swarmpc/common/finite_difference.h"
 #include "swarmpc/dynamics/multirotor_model.h"
 
@@ -110,6 +111,11 @@ TEST(MixerTest, RejectsInvalidVehicles) {
   VehicleParams params = CrazyflieParams();
   params.rotors.pop_back();
   EXPECT_THROW(Mixer{params}, std::invalid_argument);
+}
+
+TEST(MixerTest, RotorSpeedsOfTheWrongSizeAreABug) {
+  const Mixer mixer(CrazyflieParams());
+  EXPECT_THROW(mixer.WrenchFromRotorSpeeds(Eigen::VectorXd::Ones(3)), InternalError);
 }
 
 }  // namespace

@@ -10,6 +10,8 @@
 #include <string>
 #include <utility>
 
+#include "swarmpc/common/check.h"
+
 namespace swarmpc {
 namespace {
 
@@ -461,10 +463,9 @@ double Polytope::DistanceOutside(const Vec3& p, int worst_row, double violation,
   // p violates a row with a face (P is the intersection of those), and every violated face is
   // searched unless a nearer point was found, so the distance is finite whenever its square can
   // be: when the largest violation squared is. (Non-finite p or huge violations give +inf.)
-  if (!std::isfinite(best_sq) && std::isfinite(violation * violation)) {
-    throw std::logic_error("Polytope::DistanceOutside: no nearest point found for a violation of " +
-                           std::to_string(violation));
-  }
+  SWARMPC_CHECK(std::isfinite(best_sq) || !std::isfinite(violation * violation),
+                "Polytope::DistanceOutside: no nearest point found for a violation of " +
+                    std::to_string(violation));
   if (closest != nullptr) *closest = best;
   return std::sqrt(best_sq);
 }

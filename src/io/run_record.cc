@@ -17,6 +17,8 @@
 #include <string_view>
 #include <utility>
 
+#include "swarmpc/common/check.h"
+
 namespace swarmpc {
 namespace {
 
@@ -42,11 +44,11 @@ constexpr NameTable<MovingObstacleSpec::Deviation> kDeviationNames = {
 
 template <class Enum>
 const char* NameOf(NameTable<Enum> names, Enum value) {
-  for (const auto& [v, name] : names) {
-    if (v == value) return name;
-  }
-  throw std::logic_error("run record: an enumerator without a name (" +
-                         std::to_string(static_cast<int>(value)) + ")");
+  const auto* it = std::find_if(names.begin(), names.end(),
+                                [value](const auto& entry) { return entry.first == value; });
+  SWARMPC_CHECK(it != names.end(), "run record: an enumerator without a name (" +
+                                       std::to_string(static_cast<int>(value)) + ")");
+  return it->second;
 }
 
 // The value named `name`, or none.

@@ -6,10 +6,10 @@
 #include <cstring>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <stdexcept>
 
 #include "palette.h"
 #include "report_assets.h"
+#include "swarmpc/common/check.h"
 
 namespace swarmpc {
 namespace {
@@ -68,7 +68,7 @@ json PolytopeMesh(const Polytope& p) {
 void Fill(std::string* page, const std::string& key, const std::string& value) {
   const std::string marker = "{{" + key + "}}";
   const size_t at = page->find(marker);
-  if (at == std::string::npos) throw std::runtime_error("report template: no " + marker);
+  SWARMPC_CHECK(at != std::string::npos, "report template: no " + marker);
   page->replace(at, marker.size(), value);
 }
 
@@ -241,7 +241,7 @@ std::string RenderHtmlReport(const RunRecord& r, const RunSeries& s) {
   Fill(&page, "TITLE", Escape("swarmpc report: " + r.scenario + " (" + r.controller + ")"));
   // The script goes in last so that placeholders inside it are never replaced.
   const size_t script_at = page.find("{{SCRIPT}}");
-  if (script_at == std::string::npos) throw std::runtime_error("report template: no {{SCRIPT}}");
+  SWARMPC_CHECK(script_at != std::string::npos, "report template: no {{SCRIPT}}");
   std::string tail = page.substr(script_at + std::strlen("{{SCRIPT}}"));
   page.resize(script_at);
   Fill(&page, "DATA", safe);

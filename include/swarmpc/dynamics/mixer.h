@@ -21,7 +21,8 @@ class Mixer {
   int rotor_count() const { return static_cast<int>(allocation_.cols()); }
   const Eigen::MatrixXd& allocation() const { return allocation_; }
 
-  /// Wrench produced by rotor speeds `omega` [rad/s] (size `rotor_count()`).
+  /// Wrench produced by rotor speeds `omega` [rad/s] (size `rotor_count()`; another size is a
+  /// bug: `InternalError`).
   Input WrenchFromRotorSpeeds(const Eigen::VectorXd& omega) const;
   /// Rotor speeds that produce `wrench` (minimum-norm Ω² for n > 4), each clamped to
   /// [Ω_min, Ω_max]. `saturated` (optional) is set when any rotor hit a limit.

@@ -56,11 +56,10 @@ class TrackingDroneController final : public DroneController {
                std::vector<Vec3>* plan_vel) override {
     const auto start = std::chrono::steady_clock::now();
     const AgentObservation& me = observation.agents.at(static_cast<size_t>(agent_));
-    TrackingMpcResult& r = result_;
-    mpc_.Step(me.state, me.goal, &r);
+    TrackingMpcResult r = mpc_.Step(me.state, me.goal);
     command->wrench = r.wrench;
     command->fallback = r.fallback;
-    command->predicted_positions.swap(r.predicted_positions);
+    command->predicted_positions = std::move(r.predicted_positions);
     stats->solve_times_s.assign(1, r.summary.solve_time_s);
     stats->solver_failures = r.fallback ? 1 : 0;
     plan_pos->clear();
@@ -71,7 +70,6 @@ class TrackingDroneController final : public DroneController {
  private:
   int agent_;
   TrackingMpc mpc_;
-  TrackingMpcResult result_;  // scratch, reused every step
 };
 
 }  // namespace

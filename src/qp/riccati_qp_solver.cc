@@ -357,25 +357,27 @@ SWARMPC_PHASE double ConstantRowViolation(const OcpQp& qp, const QpSolverOptions
 
 enum class Start { kCold, kGiven, kPrevious };
 
-/// Where the iteration starts: the given solution, else (warm) this solver's previous
-/// iterate, else cold. x_0 = qp.x0. Cold: u = 0, x = the rollout of x0, π = 0; slacks at least
-/// t_min inside and multipliers centred at μ0 (see `RiccatiQpSolverSettings`).
-SWARMPC_PHASE void StartPoint(const OcpQp& qp, const QpSolverOptions& options,
-                              const RiccatiQpSolverSettings& settings,
-                              const OcpQpSolution* solution, Workspace& w) {
-  const int n = qp.horizon();
-  Start mode = Start::kCold;
-  if (options.warm_start) {
-    if (Matches(solution->x, w, n + 1, [](const Stage& s) { return s.nx; }) &&
-        Matches(solution->u, w, n, [](const Stage& s) { return s.nu; })) {
-      mode = Start::kGiven;
-    } else if (w.have_previous) {
-      mode = Start::kPrevious;
-    }
+/// The start `options` and `solution` allow: the given solution when warm and its x and u fit
+/// the problem, else (warm) this solver's previous iterate, else cold.
+SWARMPC_PHASE Start ChooseStart(const QpSolverOptions& options, const OcpQpSolution* solution,
+                                int n, const Workspace& w) {
+  if (!options.warm_start) return Start::kCold;
+  if (Matches(solution->x, w, n + 1, [](const Stage& s) { return s.nx; }) &&
+      Matches(solution->u, w, n, [](const Stage& s) { return s.nu; })) {
+    return Start::kGiven;
   }
+  return w.have_previous ? Start::kPrevious : Start::kCold;
+}
+
+/// x_0 = qp.x0, and unless the previous iterate is kept: x, u and π from the given solution
+/// (π = 0 when it has none that fits), or cold u = 0, x = the rollout of x0, π = 0.
+SWARMPC_PHASE void StartPrimal(const OcpQp& qp, const OcpQpSolution* solution, Start mode,
+                               Workspace& w) {
+  const int n = qp.horizon();
   const bool given = mode == Start::kGiven;
   w.stages[0].x = qp.x0;
-  for (int k = 0; k <= n && mode != Start::kPrevious; ++k) {
+  if (mode == Start::kPrevious) return;
+  for (int k = 0; k <= n; ++k) {
     Stage& s = w.stages[static_cast<size_t>(k)];
     if (given) {
       if (k >= 1) s.x = solution->x[static_cast<size_t>(k)];
@@ -391,6 +393,69 @@ SWARMPC_PHASE void StartPoint(const OcpQp& qp, const QpSolverOptions& options,
     }
   }
   const bool warm_pi = given && Matches(solution->pi, w, n, [](const Stage& s) { return s.nxn; });
+  for (int k = 0; k < n; ++k) {
+    Stage& s = w.stages[static_cast<size_t>(k)];
+    if (warm_pi) {
+      s.pi = solution->pi[static_cast<size_t>(k)];
+    } else {
+      s.pi.setZero();
+    }
+  }
+}
+
+/// What the start knows of one row: its multiplier λ = z_u − z_l and its soft slack.
+struct RowGuess {
+  double lambda = 0.0;
+  bool have_lambda = false;
+  double slack = 0.0;
+  bool have_slack = false;
+};
+
+/// Row j's slacks and multipliers from `guess` at the row value w.v[j]: slacks at least t_min
+/// inside, multipliers centred at μ0 (z = μ0/t) unless the guess gives a larger one. Cold: μ0 =
+/// t_min = cold_init; warm: μ0 = warm_mu, t_min = warm_push, so the previous active set starts
+/// close to the central path.
+SWARMPC_PHASE void StartRow(int j, const RowGuess& guess, bool warm,
+                            const RiccatiQpSolverSettings& settings, Workspace& w) {
+  const size_t js = static_cast<size_t>(j);
+  const double t_min = warm ? settings.warm_push : settings.cold_init;
+  const double mu0 = warm ? settings.warm_mu : settings.cold_init;
+  double viol = 0.0;
+  if (w.has_hi[js]) viol = std::max(viol, w.v[j] - w.hi[j]);
+  if (w.has_lo[js]) viol = std::max(viol, w.lo[j] - w.v[j]);
+  const double zu0 = guess.have_lambda ? std::max(guess.lambda, 0.0) : 0.0;
+  const double zl0 = guess.have_lambda ? std::max(-guess.lambda, 0.0) : 0.0;
+  double sj = 0.0, zsj = 0.0;
+  if (w.soft[js]) {
+    // z_s from the slack's stationarity ρ s + σ = z_u + z_l + z_s; s centred against it.
+    const double s_prev = std::max(viol, guess.have_slack ? guess.slack : 0.0);
+    zsj = std::max(w.rho[j] * s_prev + w.sig[j] - zu0 - zl0, mu0);
+    sj = warm ? std::max(s_prev, mu0 / zsj) : std::max(s_prev, t_min);
+    zsj = warm ? std::max(zsj, mu0 / sj) : settings.cold_init;
+  }
+  w.s[j] = sj;
+  w.zs[j] = zsj;
+  if (w.has_hi[js]) {
+    w.tu[j] = std::max(w.hi[j] + sj - w.v[j], t_min);
+    w.zu[j] = std::max(zu0, mu0 / w.tu[j]);
+  } else {
+    w.tu[j] = 1.0;
+    w.zu[j] = 0.0;
+  }
+  if (w.has_lo[js]) {
+    w.tl[j] = std::max(w.v[j] - w.lo[j] + sj, t_min);
+    w.zl[j] = std::max(zl0, mu0 / w.tl[j]);
+  } else {
+    w.tl[j] = 1.0;
+    w.zl[j] = 0.0;
+  }
+}
+
+/// Every row's slacks and multipliers at the start point's x and u: from the previous
+/// iterate's, from the given solution's (each list used only when it fits the problem), or none.
+SWARMPC_PHASE void StartRows(const RiccatiQpSolverSettings& settings, const OcpQpSolution* solution,
+                             int n, Start mode, Workspace& w) {
+  const bool given = mode == Start::kGiven;
   const bool warm_lx =
       given && Matches(solution->lam_x, w, n + 1, [](const Stage& s) { return s.nx; });
   const bool warm_lu = given && Matches(solution->lam_u, w, n, [](const Stage& s) { return s.nu; });
@@ -400,74 +465,41 @@ SWARMPC_PHASE void StartPoint(const OcpQp& qp, const QpSolverOptions& options,
       given && Matches(solution->slack_x, w, n + 1, [](const Stage& s) { return s.nx; });
   const bool warm_sg =
       given && Matches(solution->slack_g, w, n + 1, [](const Stage& s) { return s.ng; });
-  for (int k = 0; k < n && mode != Start::kPrevious; ++k) {
-    Stage& s = w.stages[static_cast<size_t>(k)];
-    if (warm_pi) {
-      s.pi = solution->pi[static_cast<size_t>(k)];
-    } else {
-      s.pi.setZero();
-    }
-  }
   const bool warm = mode != Start::kCold;
   for (int k = 0; k <= n; ++k) {
     const Stage& s = w.stages[static_cast<size_t>(k)];
     RowValues(s, s.x, s.u, &w.v);
     int j = s.row_begin;
     const size_t ks = static_cast<size_t>(k);
-    auto init_row = [&](double lambda, bool have_lambda, double slack, bool have_slack) {
-      const size_t js = static_cast<size_t>(j);
+    auto start_row = [&](RowGuess guess) {
       if (mode == Start::kPrevious) {
-        lambda = w.zu[j] - w.zl[j];
-        slack = w.s[j];
-        have_lambda = have_slack = true;
+        guess = {w.zu[j] - w.zl[j], true, w.s[j], true};
       }
-      // Slacks at least t_min inside; multipliers centred at μ0 (z = μ0/t) unless the warm
-      // start gives a larger one. Cold: μ0 = t_min = cold_init; warm: μ0 = warm_mu, t_min =
-      // warm_push, so the previous active set starts close to the central path.
-      const double t_min = warm ? settings.warm_push : settings.cold_init;
-      const double mu0 = warm ? settings.warm_mu : settings.cold_init;
-      double viol = 0.0;
-      if (w.has_hi[js]) viol = std::max(viol, w.v[j] - w.hi[j]);
-      if (w.has_lo[js]) viol = std::max(viol, w.lo[j] - w.v[j]);
-      const double zu0 = have_lambda ? std::max(lambda, 0.0) : 0.0;
-      const double zl0 = have_lambda ? std::max(-lambda, 0.0) : 0.0;
-      double sj = 0.0, zsj = 0.0;
-      if (w.soft[js]) {
-        // z_s from the slack's stationarity ρ s + σ = z_u + z_l + z_s; s centred against it.
-        const double s_prev = std::max(viol, have_slack ? slack : 0.0);
-        zsj = std::max(w.rho[j] * s_prev + w.sig[j] - zu0 - zl0, mu0);
-        sj = warm ? std::max(s_prev, mu0 / zsj) : std::max(s_prev, t_min);
-        zsj = warm ? std::max(zsj, mu0 / sj) : settings.cold_init;
-      }
-      w.s[j] = sj;
-      w.zs[j] = zsj;
-      if (w.has_hi[js]) {
-        w.tu[j] = std::max(w.hi[j] + sj - w.v[j], t_min);
-        w.zu[j] = std::max(zu0, mu0 / w.tu[j]);
-      } else {
-        w.tu[j] = 1.0;
-        w.zu[j] = 0.0;
-      }
-      if (w.has_lo[js]) {
-        w.tl[j] = std::max(w.v[j] - w.lo[j] + sj, t_min);
-        w.zl[j] = std::max(zl0, mu0 / w.tl[j]);
-      } else {
-        w.tl[j] = 1.0;
-        w.zl[j] = 0.0;
-      }
+      StartRow(j, guess, warm, settings, w);
       ++j;
     };
     for (int i : s.xrow_index) {
-      init_row(warm_lx ? solution->lam_x[ks][i] : 0.0, warm_lx,
-               warm_sx ? solution->slack_x[ks][i] : 0.0, warm_sx);
+      start_row({warm_lx ? solution->lam_x[ks][i] : 0.0, warm_lx,
+                 warm_sx ? solution->slack_x[ks][i] : 0.0, warm_sx});
     }
-    for (int i : s.urow_index)
-      init_row(warm_lu ? solution->lam_u[ks][i] : 0.0, warm_lu, 0.0, false);
+    for (int i : s.urow_index) start_row({warm_lu ? solution->lam_u[ks][i] : 0.0, warm_lu});
     for (int i = 0; i < s.ng; ++i) {
-      init_row(warm_lg ? solution->lam_g[ks][i] : 0.0, warm_lg,
-               warm_sg ? solution->slack_g[ks][i] : 0.0, warm_sg);
+      start_row({warm_lg ? solution->lam_g[ks][i] : 0.0, warm_lg,
+                 warm_sg ? solution->slack_g[ks][i] : 0.0, warm_sg});
     }
   }
+}
+
+/// Where the iteration starts (`ChooseStart`): x_0 = qp.x0; cold: u = 0, x = the rollout of
+/// x0, π = 0; slacks at least t_min inside and multipliers centred at μ0 (see
+/// `RiccatiQpSolverSettings`).
+SWARMPC_PHASE void StartPoint(const OcpQp& qp, const QpSolverOptions& options,
+                              const RiccatiQpSolverSettings& settings,
+                              const OcpQpSolution* solution, Workspace& w) {
+  const int n = qp.horizon();
+  const Start mode = ChooseStart(options, solution, n, w);
+  StartPrimal(qp, solution, mode, w);
+  StartRows(settings, solution, n, mode, w);
 }
 
 /// No decision variables at all (N = 0): the rows are constants; soft ones take their

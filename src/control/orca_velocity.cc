@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "orca_common.h"
+#include "swarm_commands.h"
+#include "swarmpc/common/check.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/common/thread_pool.h"
 #include "swarmpc/common/timing.h"
@@ -204,10 +206,7 @@ class OrcaVelocityDroneController final : public DroneController {
                std::vector<Vec3>* plan_vel) override {
     const Clock::time_point start = Clock::now();
     *command = core_.Prepare(observation) ? core_.Step(agent_, observation) : core_.Hold();
-    stats->solve_times_s.assign(1, SecondsSince(start));
-    stats->solver_failures = command->fallback ? 1 : 0;
-    plan_pos->clear();
-    plan_vel->clear();
+    internal::SetDroneStepStats(*command, SecondsSince(start), stats, plan_pos, plan_vel);
     stats->wall_time_s = SecondsSince(start);
   }
 
@@ -220,8 +219,7 @@ class OrcaVelocityDroneController final : public DroneController {
 
 std::unique_ptr<SwarmController> MakeOrcaVelocityController(const ControllerSetup& setup,
                                                             const OrcaMpcOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("controller 'orca': " + error);
+  RequireValid(options, "controller 'orca'");
   return std::make_unique<OrcaVelocityController>(setup, options);
 }
 
@@ -229,8 +227,7 @@ std::unique_ptr<DroneController> MakeOrcaVelocityDroneController(
     const ControllerSetup& setup, const OrcaMpcOptions& drone_options, int agent) {
   OrcaMpcOptions options = drone_options;
   options.threads = 1;  // one drone per process
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("controller 'orca': " + error);
+  RequireValid(options, "controller 'orca'");
   return std::make_unique<OrcaVelocityDroneController>(setup, options, agent);
 }
 

@@ -1,14 +1,13 @@
 // The risk-aware OBCA NLP's solution mapping (guess → z, z → solution, the one-stage shift of a
 // warm start) and its IPOPT solver.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include "obca_ipopt_solve.h"
+#include "swarmpc/common/check.h"
 #include "swarmpc/geometry/polytope_dual.h"
 #include "swarmpc/nlp/risk_obca_nlp.h"
 #include "swarmpc/risk/risk_measures.h"
@@ -16,10 +15,23 @@
 namespace swarmpc {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 bool IsCvarType(RiskType type) { return type == RiskType::kCvar || type == RiskType::kDrCvar; }
+
+/// The warm-start shift of the keep-out groups of one stage: each group's segment of `v` (first
+/// index `start`, size `count`) takes the next stage's when both stages give the group the same
+/// type and size.
+template <class Group>
+void ShiftGroups(const std::vector<Group>& to, const std::vector<Group>& from, int Group::*start,
+                 int Group::*count, Eigen::VectorXd* v) {
+  for (size_t a = 0; a < to.size(); ++a) {
+    const Group& gt = to[a];
+    const Group& gf = from[a];
+    if (gt.type != gf.type || gt.*count != gf.*count) continue;
+    v->segment(gt.*start, gt.*count) = v->segment(gf.*start, gf.*count).eval();
+  }
+}
 
 }  // namespace
 
@@ -194,12 +206,8 @@ void RiskObcaEvaluator::ShiftVariables(Eigen::VectorXd* z) const {
       const int count = static_cast<int>(to.sx_var.size());
       z->segment(to.sx_var[0], count) = z->segment(from.sx_var[0], count).eval();
     }
-    for (size_t a = 0; a < problem_.keep_outs.size(); ++a) {
-      const Group& gt = groups_[static_cast<size_t>(l - 1)][a];
-      const Group& gf = groups_[static_cast<size_t>(l)][a];
-      if (gt.type != gf.type || gt.nvar != gf.nvar) continue;
-      z->segment(gt.var, gt.nvar) = z->segment(gf.var, gf.nvar).eval();
-    }
+    ShiftGroups(groups_[static_cast<size_t>(l - 1)], groups_[static_cast<size_t>(l)], &Group::var,
+                &Group::nvar, z);
   }
 }
 
@@ -218,93 +226,57 @@ void RiskObcaEvaluator::ShiftRows(Eigen::VectorXd* y) const {
     } else {
       y->segment(to.row, nx_) = y->segment(from.row, nx_).eval();
     }
-    for (size_t a = 0; a < problem_.keep_outs.size(); ++a) {
-      const Group& gt = groups_[static_cast<size_t>(l - 1)][a];
-      const Group& gf = groups_[static_cast<size_t>(l)][a];
-      if (gt.type != gf.type || gt.nrow != gf.nrow) continue;
-      y->segment(gt.row, gt.nrow) = y->segment(gf.row, gf.nrow).eval();
-    }
+    ShiftGroups(groups_[static_cast<size_t>(l - 1)], groups_[static_cast<size_t>(l)], &Group::row,
+                &Group::nrow, y);
   }
 }
 
 // --- IPOPT --------------------------------------------------------------------------------------
 
 bool RiskObcaIpoptOptions::IsValid(std::string* error) const {
-  auto fail = [error](const char* message) {
-    if (error != nullptr) *error = message;
-    return false;
-  };
-  if (!(tolerance > 0) || !std::isfinite(tolerance)) return fail("tolerance must be > 0");
-  if (max_iterations <= 0) return fail("max_iterations must be > 0");
-  if (std::isnan(time_budget_s)) return fail("time_budget_s is NaN");
-  if (!(warm_mu_init > 0)) return fail("warm_mu_init must be > 0");
+  if (!(tolerance > 0) || !std::isfinite(tolerance)) return Invalid(error, "tolerance must be > 0");
+  if (max_iterations <= 0) return Invalid(error, "max_iterations must be > 0");
+  if (std::isnan(time_budget_s)) return Invalid(error, "time_budget_s is NaN");
+  if (!(warm_mu_init > 0)) return Invalid(error, "warm_mu_init must be > 0");
   if (!(bound_relax_factor >= 0) || !std::isfinite(bound_relax_factor)) {
-    return fail("bound_relax_factor must be finite and >= 0");
+    return Invalid(error, "bound_relax_factor must be finite and >= 0");
   }
   if (derivative_test != "none" && derivative_test != "first-order" &&
       derivative_test != "second-order") {
-    return fail("derivative_test must be none, first-order or second-order");
+    return Invalid(error, "derivative_test must be none, first-order or second-order");
   }
   if (error != nullptr) error->clear();
   return true;
 }
 
-std::string RiskObcaSummary::BriefReport() const {
-  char buffer[320];
-  std::snprintf(buffer, sizeof(buffer),
-                "risk NLP %s: %d iterations%s, objective %.9e, violation %.2e, %.3f ms, %d "
-                "variables, %d constraints, %d + %d nonzeros",
-                ToString(status), iterations, warm_started ? " (warm)" : "", objective,
-                constraint_violation, solve_time_s * 1e3, num_variables, num_constraints,
-                jacobian_nonzeros, hessian_nonzeros);
-  std::string report(buffer);
-  if (!message.empty()) report += std::string(" (") + message + ")";
-  return report;
-}
+std::string RiskObcaSummary::BriefReport() const { return ObcaBriefReport("risk NLP", *this); }
 
-struct RiskObcaIpoptSolver::Impl {
-  IpoptNlpSolver ipopt;
-  // The last solution and the evaluator it belongs to (for shifting and for checking that a
-  // new problem has the same layout).
-  ObcaWarmStart<RiskObcaEvaluator> warm;
-};
+// The evaluator of the last solution is kept for shifting and for checking that a new problem
+// has the same layout.
+struct RiskObcaIpoptSolver::Impl : ObcaIpoptDriver<RiskObcaEvaluator> {};
 
 RiskObcaIpoptSolver::RiskObcaIpoptSolver() : impl_(std::make_unique<Impl>()) {}
 
 RiskObcaIpoptSolver::~RiskObcaIpoptSolver() = default;
 
-void RiskObcaIpoptSolver::ShiftWarmStart() { impl_->warm.Shift(); }
-
-void RiskObcaIpoptSolver::ResetWarmStart() { impl_->warm.valid = false; }
-
 RiskObcaSummary RiskObcaIpoptSolver::Solve(const RiskObcaProblem& problem,
                                            const RiskObcaIpoptOptions& options,
                                            RiskObcaSolution* solution) {
-  const Clock::time_point start = Clock::now();
-  RiskObcaSummary summary;
-  std::string error;
-  if (solution == nullptr) {
-    summary.message = "solution is null";
-    return summary;
-  }
-  if (!problem.IsValid(&error)) {
-    summary.message = "invalid problem: " + error;
-    return summary;
-  }
-  if (!options.IsValid(&error)) {
-    summary.message = "invalid options: " + error;
-    return summary;
-  }
+  auto check_options = [&options](std::string* message) {
+    return !FailsValidation(options, "invalid options: ", message);
+  };
   auto fits = [](const RiskObcaEvaluator& eval, const ObcaWarmStart<RiskObcaEvaluator>& warm) {
     return warm.eval && warm.eval->layout_signature() == eval.layout_signature();
   };
   auto violation = [](const RiskObcaEvaluator& eval, const Eigen::VectorXd& z) {
     return eval.ConstraintViolation(z);
   };
-  SolveObcaNlp(&impl_->ipopt, &impl_->warm, problem, options, start, fits, violation, solution,
-               &summary);
-  FinishObcaSummary("RiskObcaIpoptSolver", start, &summary);
-  return summary;
+  return impl_->Solve<RiskObcaSummary>("RiskObcaIpoptSolver", problem, options, check_options, fits,
+                                       violation, solution);
 }
+
+void RiskObcaIpoptSolver::ShiftWarmStart() { impl_->warm.Shift(); }
+
+void RiskObcaIpoptSolver::ResetWarmStart() { impl_->warm.valid = false; }
 
 }  // namespace swarmpc

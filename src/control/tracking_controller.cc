@@ -27,11 +27,13 @@ class TrackingSwarmController final : public SwarmController {
     stats->solver_failures = 0;
     for (size_t i = 0; i < mpcs_.size(); ++i) {
       const AgentObservation& agent = observation.agents[i];
-      TrackingMpcResult r = mpcs_[i].Step(agent.state, agent.goal);
+      TrackingMpcResult& r = result_;
+      mpcs_[i].Step(agent.state, agent.goal, &r);
       AgentCommand& command = (*commands)[i];
       command.wrench = r.wrench;
       command.fallback = r.fallback;
-      command.predicted_positions = std::move(r.predicted_positions);
+      // Swapped: the command's old storage is the next drone's scratch.
+      command.predicted_positions.swap(r.predicted_positions);
       stats->solve_times_s.push_back(r.summary.solve_time_s);
       if (r.fallback) ++stats->solver_failures;
     }
@@ -40,6 +42,7 @@ class TrackingSwarmController final : public SwarmController {
 
  private:
   std::vector<TrackingMpc> mpcs_;
+  TrackingMpcResult result_;  // scratch, reused every step
 };
 
 /// One drone's own tracking MPC (no collision avoidance, no plans).

@@ -9,6 +9,7 @@
 // Counting malloc calls (this test binary only).
 #include "../common/malloc_counter_test_util.h"
 #include "swarmpc/control/controller.h"
+#include "swarmpc/control/corridor_mpc.h"
 #include "swarmpc/control/orca_mpc.h"
 #include "swarmpc/control/tracking_mpc.h"
 #include "swarmpc/dynamics/vehicle.h"
@@ -92,6 +93,25 @@ long OrcaMpcStepMallocs(int threads, bool share_plans, RiskType risk, int warm_u
   });
 }
 
+/// Heap allocations per `Step` of `corridor-mpc` on the same square.
+long CorridorMpcStepMallocs(int threads, RiskType risk, int warm_up, int steps) {
+  const VehicleParams vehicle = FireflyParams();
+  CorridorMpcOptions options;
+  options.tracking.body_radius = vehicle.body_radius;
+  options.corridor = CorridorSpecForVehicle(CorridorSpec{}, vehicle);
+  options.threads = threads;
+  options.risk.type = risk;
+  CorridorMpc mpc(vehicle, WorldSpec{}, 4, options);
+  std::vector<State> x = SquareStart();
+  const DiscreteLinearModel& model = mpc.problem().tracking().model();
+  DecentralizedMpcResult result;
+  return MallocsAfterWarmUp(warm_up, steps, [&](int k) {
+    mpc.Step(x, kGoals, 0.1 * k, nullptr, &result);
+    EXPECT_EQ(result.failures, 0) << "step " << k;
+    Advance(model, result.wrenches, &x);
+  });
+}
+
 /// Heap allocations of a `SwarmController` flying the square, its commands and stats reused.
 long ControllerMallocs(SwarmController* controller, const DiscreteLinearModel& model, int warm_up,
                        int steps) {
@@ -138,6 +158,17 @@ TEST(StepMallocsTest, OrcaMpcStepAllocatesNothingAfterWarmUp) {
   EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kCvar, kWarmUp, kSteps), 0);
   EXPECT_EQ(OrcaMpcStepMallocs(2, true, RiskType::kCvar, kWarmUp, kSteps), 0);
   EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kDrCvar, kWarmUp, kSteps), 0);
+#endif
+}
+
+TEST(StepMallocsTest, CorridorMpcStepAllocatesNothingAfterWarmUp) {
+#ifndef SWARMPC_COUNT_MALLOC
+  GTEST_SKIP() << "malloc is not countable under AddressSanitizer";
+#else
+  constexpr int kWarmUp = 5, kSteps = 10;
+  EXPECT_EQ(CorridorMpcStepMallocs(1, RiskType::kDeterministic, kWarmUp, kSteps), 0);
+  EXPECT_EQ(CorridorMpcStepMallocs(2, RiskType::kDeterministic, kWarmUp, kSteps), 0);
+  EXPECT_EQ(CorridorMpcStepMallocs(1, RiskType::kCvar, kWarmUp, kSteps), 0);
 #endif
 }
 

@@ -197,6 +197,13 @@ class OrcaMpcBuiltinTest : public ::testing::TestWithParam<std::tuple<std::strin
 
 TEST_P(OrcaMpcBuiltinTest, AllArriveWithoutCollision) {
   const auto& [name, noisy] = GetParam();
+#ifdef __SANITIZE_ADDRESS__
+  // Under the sanitizers (about 5× slower) the big missions fly once, with noise: the noise-free
+  // flight runs the same code. The Release suite flies both.
+  if (!noisy && (name == "sphere-swap-32" || name == "circle-swap-16" || name == "window")) {
+    GTEST_SKIP() << "the noisy flight covers this code under the sanitizers";
+  }
+#endif
   const Scenario s = Load(name, noisy);
   ASSERT_EQ(s.controller.type, "orca-mpc");
   ASSERT_TRUE(s.simulation.rotor_dynamics);
@@ -232,6 +239,13 @@ TEST(OrcaMpcClosedLoopTest, EightDronesInPerfectSymmetryAllArrive) {
 TEST(OrcaMpcClosedLoopTest, PlanSharingAlsoFliesTheSphereSwap) {
   Scenario s = LoadScenario("sphere-swap-32");
   s.controller.orca.share_plans = true;
+#ifdef __SANITIZE_ADDRESS__
+  // Plan sharing's code runs in the first seconds (the crowd meets at the centre after ~4 s);
+  // the Release suite flies the whole mission.
+  s.duration = 6.0;
+  Fly(s, {.all_reach = false});
+  return;
+#endif
   Fly(s);
 }
 

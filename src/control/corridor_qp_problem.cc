@@ -19,10 +19,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 /// Half-width of the terminal hover band: velocity [m/s], angles [rad], rates [rad/s].
 constexpr double kHoverSpeed = 0.02, kHoverAngle = 0.02, kHoverRate = 0.05;
 
-void FreeRow(OcpQpStage* st, int r) {
-  st->C.row(r).setZero();
-  st->d_lo[r] = -kInf;
-}
+using internal::FreeRow;
 
 }  // namespace
 
@@ -254,19 +251,10 @@ void CorridorQpProblem::MovingRows(const DroneSituation& s, int l, Data* d) cons
       continue;
     }
     const TrackedMovingObstacle& mo = s.moving[static_cast<size_t>(k)];
-    const MovingObstacleSpec& spec = moving_[static_cast<size_t>(mo.index)];
-    const Vec3& centre = mo.pos[ls];
-    const Vec3& p = d->ref[ls];
     Vec3 n;
     double offset;
-    if (spec.shape == MovingObstacleSpec::Shape::kSphere) {
-      const Vec3 away = p - centre;
-      n = away.norm() > 1e-9 ? Vec3(away.normalized()) : Vec3::UnitX();
-      offset = n.dot(centre) + spec.radius;
-    } else {
-      internal::SeparatingPlane(spec.body, p - centre, &n, &offset);
-      offset += n.dot(centre);
-    }
+    internal::MovingObstaclePlane(moving_[static_cast<size_t>(mo.index)], mo.pos[ls], d->ref[ls],
+                                  &n, &offset);
     double margin = 0.0;
     st.C.row(r).setZero();
     st.C.row(r).head<3>() = n.transpose();
@@ -277,17 +265,9 @@ void CorridorQpProblem::MovingRows(const DroneSituation& s, int l, Data* d) cons
 
 DroneSolution CorridorQpProblem::SolveQp(Data* d) const {
   const size_t nh = static_cast<size_t>(options_.tracking.horizon);
-  QpSolverOptions qo = options_.tracking.solver_options;
-  qo.warm_start = d->have_warm;
-  if (d->have_warm) ShiftOcpQpSolution(d->qp.x0, &d->solution);
-  QpSummary summary = d->solver->Solve(d->qp, qo, &d->solution);
-  if (!summary.ok() && qo.warm_start) {
-    qo.warm_start = false;
-    summary = d->solver->Solve(d->qp, qo, &d->solution);
-  }
-  const bool good = summary.ok() && d->solution.u.size() == nh && d->solution.x.size() == nh + 1 &&
-                    d->solution.u[0].allFinite();
-  d->have_warm = good;
+  const bool good =
+      internal::SolveWarmThenCold(options_.tracking.solver_options, options_.tracking.horizon,
+                                  d->qp, d->solver.get(), &d->solution, &d->have_warm);
   if (good) {
     // O(N (K + M)): the largest violation of a corridor row.
     for (size_t k = 1; k <= nh; ++k) {

@@ -1,11 +1,14 @@
 // Small pieces the per-drone problems of the decentralised MPC share (orca_qp_problem.cc,
-// risk_obca_drone_problem.cc).
+// corridor_qp_problem.cc, risk_obca_drone_problem.cc).
 #pragma once
 
 #include <algorithm>
+#include <limits>
+#include <vector>
 
 #include "swarmpc/common/types.h"
 #include "swarmpc/qp/ocp_qp.h"
+#include "swarmpc/qp/qp_solver.h"
 #include "swarmpc/risk/prediction_errors.h"
 #include "swarmpc/risk/risk_measures.h"
 
@@ -26,6 +29,32 @@ inline double RiskTightening(const RiskSpec& risk, const PredictionErrorTracker*
   const double delta = RiskMargin(risk, errors->Samples(l), n);
   *max_margin = std::max(*max_margin, delta);
   return delta;
+}
+
+/// General row `r` of `st` constrains nothing.
+inline void FreeRow(OcpQpStage* st, int r) {
+  st->C.row(r).setZero();
+  st->d_lo[r] = -std::numeric_limits<double>::infinity();
+}
+
+/// Solves `qp` into `solution`, warm-started from the shifted previous solution when `*have_warm`
+/// (a failed warm-started solve is retried cold: a stale warm start can stall an interior point).
+/// Sets `*have_warm` to whether the result is a plan of `horizon` steps with a finite first input,
+/// and returns that.
+inline bool SolveWarmThenCold(const QpSolverOptions& options, int horizon, const OcpQp& qp,
+                              QpSolver* solver, OcpQpSolution* solution, bool* have_warm) {
+  const size_t nh = static_cast<size_t>(horizon);
+  QpSolverOptions qo = options;
+  qo.warm_start = *have_warm;
+  if (*have_warm) ShiftOcpQpSolution(qp.x0, solution);
+  QpSummary summary = solver->Solve(qp, qo, solution);
+  if (!summary.ok() && qo.warm_start) {
+    qo.warm_start = false;
+    summary = solver->Solve(qp, qo, solution);
+  }
+  *have_warm = summary.ok() && solution->u.size() == nh && solution->x.size() == nh + 1 &&
+               solution->u[0].allFinite();
+  return *have_warm;
 }
 
 }  // namespace swarmpc::internal

@@ -8,6 +8,7 @@
 
 #include "swarmpc/common/types.h"
 #include "swarmpc/geometry/polytope.h"
+#include "swarmpc/geometry/world.h"
 
 namespace swarmpc::internal {
 
@@ -35,6 +36,21 @@ inline void SeparatingPlane(const Polytope& poly, const Vec3& p, Vec3* n, double
   (poly.A() * p - poly.b()).maxCoeff(&row);
   *n = poly.A().row(row).transpose();
   *offset = poly.b()[row];
+}
+
+/// The plane n·q = offset (n unit) separating `p` from the moving obstacle `spec` centred at
+/// `centre`, the obstacle on the side n·q ≤ offset: a sphere's tangent plane facing p (n = x
+/// when p is at the centre), a polytope body's `SeparatingPlane` moved to `centre`.
+inline void MovingObstaclePlane(const MovingObstacleSpec& spec, const Vec3& centre, const Vec3& p,
+                                Vec3* n, double* offset) {
+  if (spec.shape == MovingObstacleSpec::Shape::kSphere) {
+    const Vec3 away = p - centre;
+    *n = away.norm() > 1e-9 ? Vec3(away.normalized()) : Vec3::UnitX();
+    *offset = n->dot(centre) + spec.radius;
+  } else {
+    SeparatingPlane(spec.body, p - centre, n, offset);
+    *offset += n->dot(centre);
+  }
 }
 
 /// (signed distance, index) of the polytopes closer to `p` than `reach` [m], nearest first, at

@@ -16,12 +16,7 @@ namespace swarmpc {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-
-/// A row that constrains nothing.
-void FreeRow(OcpQpStage* st, int r) {
-  st->C.row(r).setZero();
-  st->d_lo[r] = -kInf;
-}
+using internal::FreeRow;
 
 }  // namespace
 
@@ -199,19 +194,10 @@ void OrcaQpProblem::MovingRows(const DroneSituation& s, int l, Data* d) const {
       continue;
     }
     const TrackedMovingObstacle& mo = s.moving[static_cast<size_t>(k)];
-    const MovingObstacleSpec& spec = moving_[static_cast<size_t>(mo.index)];
-    const Vec3& c = mo.pos[ls];
-    const Vec3& p = d->own_pos[ls];
     Vec3 n;
     double offset;
-    if (spec.shape == MovingObstacleSpec::Shape::kSphere) {
-      const Vec3 away = p - c;
-      n = away.norm() > 1e-9 ? Vec3(away.normalized()) : Vec3::UnitX();
-      offset = n.dot(c) + spec.radius;
-    } else {
-      internal::SeparatingPlane(spec.body, p - c, &n, &offset);
-      offset += n.dot(c);
-    }
+    internal::MovingObstaclePlane(moving_[static_cast<size_t>(mo.index)], mo.pos[ls],
+                                  d->own_pos[ls], &n, &offset);
     st.C.row(r).head<3>() = n.transpose();
     st.d_lo[r] =
         offset + d_min + internal::RiskTightening(options_.risk, mo.errors, l, n, &d->max_margin);
@@ -219,19 +205,9 @@ void OrcaQpProblem::MovingRows(const DroneSituation& s, int l, Data* d) const {
 }
 
 DroneSolution OrcaQpProblem::SolveQp(Data* d) const {
-  // Warm-started from the shifted previous solution (from the QP's x0: no temporary).
-  const size_t nh = static_cast<size_t>(options_.tracking.horizon);
-  QpSolverOptions qo = options_.tracking.solver_options;
-  qo.warm_start = d->have_warm;
-  if (d->have_warm) ShiftOcpQpSolution(d->qp.x0, &d->solution);
-  QpSummary summary = d->solver->Solve(d->qp, qo, &d->solution);
-  if (!summary.ok() && qo.warm_start) {
-    qo.warm_start = false;  // a stale warm start can stall an interior point: retry cold
-    summary = d->solver->Solve(d->qp, qo, &d->solution);
-  }
-  const bool good = summary.ok() && d->solution.u.size() == nh && d->solution.x.size() == nh + 1 &&
-                    d->solution.u[0].allFinite();
-  d->have_warm = good;
+  const bool good =
+      internal::SolveWarmThenCold(options_.tracking.solver_options, options_.tracking.horizon,
+                                  d->qp, d->solver.get(), &d->solution, &d->have_warm);
   return {good, &d->solution.x, &d->solution.u};
 }
 

@@ -75,6 +75,19 @@ long IndexRebuildMallocs(size_t first, size_t n) {
   return g_mallocs;
 }
 
+/// Heap allocations per `Step` of `mpc` (four drones) crossing the square, after `warm_up`
+/// steps, over `steps` steps (the states follow the linear model).
+long SquareStepMallocs(DecentralizedMpc* mpc, int warm_up, int steps) {
+  std::vector<State> x = SquareStart();
+  const DiscreteLinearModel& model = mpc->problem().tracking().model();
+  DecentralizedMpcResult result;
+  return MallocsAfterWarmUp(warm_up, steps, [&](int k) {
+    mpc->Step(x, kGoals, 0.1 * k, nullptr, &result);
+    EXPECT_EQ(result.failures, 0) << "step " << k;
+    Advance(model, result.wrenches, &x);
+  });
+}
+
 /// Heap allocations per `Step` of `orca-mpc` on four drones crossing a square, after
 /// `warm_up` steps, over `steps` steps (the states follow the linear model).
 long OrcaMpcStepMallocs(int threads, bool share_plans, RiskType risk, int warm_up, int steps) {
@@ -83,14 +96,7 @@ long OrcaMpcStepMallocs(int threads, bool share_plans, RiskType risk, int warm_u
   options.orca.share_plans = share_plans;
   options.risk.type = risk;
   OrcaMpc mpc(FireflyParams(), WorldSpec{}, 4, options);
-  std::vector<State> x = SquareStart();
-  const DiscreteLinearModel& model = mpc.problem().tracking().model();
-  DecentralizedMpcResult result;
-  return MallocsAfterWarmUp(warm_up, steps, [&](int k) {
-    mpc.Step(x, kGoals, 0.1 * k, nullptr, &result);
-    EXPECT_EQ(result.failures, 0) << "step " << k;
-    Advance(model, result.wrenches, &x);
-  });
+  return SquareStepMallocs(&mpc, warm_up, steps);
 }
 
 /// Heap allocations per `Step` of `corridor-mpc` on the same square.
@@ -102,14 +108,7 @@ long CorridorMpcStepMallocs(int threads, RiskType risk, int warm_up, int steps) 
   options.threads = threads;
   options.risk.type = risk;
   CorridorMpc mpc(vehicle, WorldSpec{}, 4, options);
-  std::vector<State> x = SquareStart();
-  const DiscreteLinearModel& model = mpc.problem().tracking().model();
-  DecentralizedMpcResult result;
-  return MallocsAfterWarmUp(warm_up, steps, [&](int k) {
-    mpc.Step(x, kGoals, 0.1 * k, nullptr, &result);
-    EXPECT_EQ(result.failures, 0) << "step " << k;
-    Advance(model, result.wrenches, &x);
-  });
+  return SquareStepMallocs(&mpc, warm_up, steps);
 }
 
 /// Heap allocations of a `SwarmController` flying the square, its commands and stats reused.

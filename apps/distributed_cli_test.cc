@@ -76,8 +76,8 @@ TEST(DistributedCliTest, CorridorMpcOverDdsFliesTheInProcessTrajectory) {
   const std::string common = " --controller corridor-mpc --set duration=6 -q --out ";
   const Result local = RunCli("run hexagon-swap" + common + (dir / "local").string());
   ASSERT_EQ(local.exit_code, 0) << local.output;
-  const Result r = RunCli("launch hexagon-swap --domain " + Domain(6) + common +
-                          (dir / "launch").string());
+  const Result r =
+      RunCli("launch hexagon-swap --domain " + Domain(6) + common + (dir / "launch").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json a = ReadJson(dir / "local" / "metrics.json");
   const json b = ReadJson(dir / "launch" / "metrics.json");

@@ -66,6 +66,7 @@
 #include "swarmpc/scenario/scenario.h"
 #include "swarmpc/scenario/scenario_parser.h"
 #include "swarmpc/sim/disturbances.h"
+#include "swarmpc/sim/mission_summary.h"
 #include "swarmpc/sim/monte_carlo.h"
 #include "swarmpc/sim/moving_obstacles.h"
 #include "swarmpc/sim/multirotor_plant.h"

@@ -118,7 +118,28 @@ struct SearchNode {
 };
 static_assert(sizeof(SearchNode) == 8);
 
+// f(p) = ‖E (p − c)‖ − radius, E = diag(1, 1, 1/z_scale): 1-Lipschitz since E's entries are ≤ 1.
+double KeepOutMargin(const KeepOut& k, const Vec3& p) {
+  const Vec3 d = p - k.center;
+  return Vec3(d.x(), d.y(), d.z() / k.z_scale).norm() - k.radius;
+}
+
 }  // namespace
+
+bool PathPlanner::SegmentClear(const Vec3& a, const Vec3& b, double clearance,
+                               const std::vector<KeepOut>& keep_outs) const {
+  for (const KeepOut& k : keep_outs) {
+    // In the scaled metric the ellipsoid is a ball: the segment's distance to its centre.
+    const Vec3 e(1.0, 1.0, 1.0 / k.z_scale);
+    const Vec3 sa = e.cwiseProduct(a - k.center), sd = e.cwiseProduct(b - a);
+    const double len_sq = sd.squaredNorm();
+    const double t = len_sq > 0.0 ? std::clamp(-sa.dot(sd) / len_sq, 0.0, 1.0) : 0.0;
+    if (!((sa + t * sd).norm() >= k.radius)) return false;
+  }
+  return SegmentClear(a, b, clearance);
+}
+
+namespace {}  // namespace
 
 bool PathPlannerOptions::IsValid(std::string* error) const {
   std::string message;
@@ -262,7 +283,8 @@ bool PathPlanner::IsCellFree(const Vec3& p) const {
   return static_cast<double>(distance_[static_cast<std::size_t>(CellOf(p))]) >= options_.clearance;
 }
 
-std::vector<int> PathPlanner::ConnectedCells(const Vec3& p) const {
+std::vector<int> PathPlanner::ConnectedCells(const Vec3& p,
+                                             const std::vector<KeepOut>& keep_outs) const {
   std::vector<int> cells;
   const int center = CellOf(p);
   const int cx = center % size_[0], cy = (center / size_[0]) % size_[1],
@@ -274,7 +296,9 @@ std::vector<int> PathPlanner::ConnectedCells(const Vec3& p) const {
         if (static_cast<double>(distance_[static_cast<std::size_t>(cell)]) < options_.clearance) {
           continue;
         }
-        if (SegmentClear(p, CellCenter(x, y, z), options_.clearance)) cells.push_back(cell);
+        if (SegmentClear(p, CellCenter(x, y, z), options_.clearance, keep_outs)) {
+          cells.push_back(cell);
+        }
       }
     }
   }
@@ -307,6 +331,13 @@ std::optional<std::vector<Vec3>> PathPlanner::Plan(const Vec3& start, const Vec3
 
 std::optional<std::vector<Vec3>> PathPlanner::Plan(const Vec3& start, const Vec3& goal,
                                                    PathPlanStatistics* statistics) const {
+  return Plan(start, goal, {}, 0, statistics);
+}
+
+std::optional<std::vector<Vec3>> PathPlanner::Plan(const Vec3& start, const Vec3& goal,
+                                                   const std::vector<KeepOut>& keep_outs,
+                                                   long max_expanded_cells,
+                                                   PathPlanStatistics* statistics) const {
   const Clock::time_point begin = Clock::now();
   PathPlanStatistics stats;
   const auto finish = [&](std::optional<std::vector<Vec3>> path) {
@@ -316,15 +347,16 @@ std::optional<std::vector<Vec3>> PathPlanner::Plan(const Vec3& start, const Vec3
   };
   if (!start.allFinite() || !goal.allFinite()) return finish(std::nullopt);
   const double clearance = options_.clearance;
-  if (start == goal || SegmentClear(start, goal, clearance)) {
+  if (start == goal || SegmentClear(start, goal, clearance, keep_outs)) {
     stats.straight = stats.start_connected = stats.goal_connected = true;
     return finish(std::vector<Vec3>{start, goal});
   }
 
-  std::vector<int> sources = ConnectedCells(start);
-  std::vector<int> targets = ConnectedCells(goal);
+  std::vector<int> sources = ConnectedCells(start, keep_outs);
+  std::vector<int> targets = ConnectedCells(goal, keep_outs);
   stats.start_connected = !sources.empty();
   stats.goal_connected = !targets.empty();
+  if (!keep_outs.empty() && (sources.empty() || targets.empty())) return finish(std::nullopt);
   if (sources.empty()) {
     const int cell = NearestFreeCell(start);
     if (cell < 0) return finish(std::nullopt);
@@ -357,8 +389,21 @@ std::optional<std::vector<Vec3>> PathPlanner::Plan(const Vec3& start, const Vec3
     push(node.g + (center - goal).norm(), cell, false);
   }
   const double two_clearance = 2.0 * clearance;
+  // Keep-out margins f_k of the expanded cell; an edge of length L is kept only when
+  // f_k(c₁) + f_k(c₂) ≥ L for every k (the certified rule again: f_k is 1-Lipschitz).
+  std::vector<double> keep_margin(keep_outs.size());
+  const auto keep_edge = [&](const Vec3& next_center, double length) {
+    for (std::size_t k = 0; k < keep_outs.size(); ++k) {
+      if (keep_margin[k] + KeepOutMargin(keep_outs[k], next_center) < length) return false;
+    }
+    return true;
+  };
   int reached = -1;
   while (!heap.empty()) {
+    if (max_expanded_cells > 0 && stats.expanded_cells >= max_expanded_cells) {
+      stats.budget_exhausted = true;
+      break;
+    }
     std::pop_heap(heap.begin(), heap.end(), std::greater<>{});
     const std::uint64_t key = heap.back();
     heap.pop_back();
@@ -377,6 +422,9 @@ std::optional<std::vector<Vec3>> PathPlanner::Plan(const Vec3& start, const Vec3
     const Vec3 center = CellCenter(x, y, z);
     if (node.link & kTarget) push(node.g + (center - goal).norm(), cell, true);
     const double d = static_cast<double>(distance_[static_cast<std::size_t>(cell)]);
+    for (std::size_t k = 0; k < keep_outs.size(); ++k) {
+      keep_margin[k] = KeepOutMargin(keep_outs[k], center);
+    }
     for (const Neighbor& neighbor : neighbors_) {
       const int nx = x + neighbor.step[0], ny = y + neighbor.step[1], nz = z + neighbor.step[2];
       if (nx < 0 || ny < 0 || nz < 0 || nx >= size_[0] || ny >= size_[1] || nz >= size_[2]) {
@@ -390,9 +438,11 @@ std::optional<std::vector<Vec3>> PathPlanner::Plan(const Vec3& start, const Vec3
       if (d_next < clearance || d + d_next < two_clearance + neighbor.length) continue;
       const float g = static_cast<float>(node.g + neighbor.length);
       if (g < next_node.g) {
+        const Vec3 next_center = CellCenter(nx, ny, nz);
+        if (!keep_outs.empty() && !keep_edge(next_center, neighbor.length)) continue;
         next_node.g = g;
         next_node.link = (next_node.link & ~kParentMask) | static_cast<std::uint32_t>(cell + 1);
-        push(g + (CellCenter(nx, ny, nz) - goal).norm(), next, false);
+        push(g + (next_center - goal).norm(), next, false);
       }
     }
   }
@@ -415,10 +465,11 @@ std::optional<std::vector<Vec3>> PathPlanner::Plan(const Vec3& start, const Vec3
     waypoints.push_back(CellCenter(cells[i]));
   }
   waypoints.push_back(goal);
-  return finish(Shortcut(waypoints));
+  return finish(Shortcut(waypoints, keep_outs));
 }
 
-std::vector<Vec3> PathPlanner::Shortcut(const std::vector<Vec3>& waypoints) const {
+std::vector<Vec3> PathPlanner::Shortcut(const std::vector<Vec3>& waypoints,
+                                        const std::vector<KeepOut>& keep_outs) const {
   const double clearance = options_.clearance;
   const int n = static_cast<int>(waypoints.size());
   // Pass 1, string pulling: from each anchor go as far along the path as stays visible.
@@ -427,8 +478,9 @@ std::vector<Vec3> PathPlanner::Shortcut(const std::vector<Vec3>& waypoints) cons
   std::vector<Vec3> pulled{waypoints.front()};
   for (int i = 0; i < n - 1;) {
     int j = i + 1;
-    while (j < n - 1 && SegmentClear(waypoints[static_cast<std::size_t>(i)],
-                                     waypoints[static_cast<std::size_t>(j + 1)], clearance)) {
+    while (j < n - 1 &&
+           SegmentClear(waypoints[static_cast<std::size_t>(i)],
+                        waypoints[static_cast<std::size_t>(j + 1)], clearance, keep_outs)) {
       ++j;
     }
     pulled.push_back(waypoints[static_cast<std::size_t>(j)]);
@@ -442,7 +494,7 @@ std::vector<Vec3> PathPlanner::Shortcut(const std::vector<Vec3>& waypoints) cons
     int j = i + 1;
     for (int k = std::min(m - 1, i + kShortcutWindow); k >= i + 2; --k) {
       if (SegmentClear(pulled[static_cast<std::size_t>(i)], pulled[static_cast<std::size_t>(k)],
-                       clearance)) {
+                       clearance, keep_outs)) {
         j = k;
         break;
       }
@@ -453,11 +505,11 @@ std::vector<Vec3> PathPlanner::Shortcut(const std::vector<Vec3>& waypoints) cons
     }
     i = j;
   }
-  Tighten(&path);
+  Tighten(&path, keep_outs);
   return path;
 }
 
-void PathPlanner::Tighten(std::vector<Vec3>* path) const {
+void PathPlanner::Tighten(std::vector<Vec3>* path, const std::vector<KeepOut>& keep_outs) const {
   // Corners of the shortcut path are cell centres, up to a cell further from the obstacles
   // than needed. Each pass slides every interior waypoint w_i toward the closest point p of the
   // chord [w_{i−1}, w_{i+1}]; |w_{i−1} − w| + |w − w_{i+1}| is convex along w_i → p with its
@@ -475,7 +527,7 @@ void PathPlanner::Tighten(std::vector<Vec3>* path) const {
     for (std::size_t i = 1; i + 1 < w.size();) {
       const Vec3& before = w[i - 1];
       const Vec3& after = w[i + 1];
-      if (SegmentClear(before, after, clearance)) {
+      if (SegmentClear(before, after, clearance, keep_outs)) {
         w.erase(w.begin() + static_cast<std::ptrdiff_t>(i));
         moved = true;
         continue;
@@ -489,8 +541,8 @@ void PathPlanner::Tighten(std::vector<Vec3>* path) const {
       for (int k = 0; k < kTightenBisections; ++k) {
         const double mid = 0.5 * (lo + hi);
         const Vec3 candidate = w[i] + mid * step;
-        if (in_bounds(candidate) && SegmentClear(before, candidate, clearance) &&
-            SegmentClear(candidate, after, clearance)) {
+        if (in_bounds(candidate) && SegmentClear(before, candidate, clearance, keep_outs) &&
+            SegmentClear(candidate, after, clearance, keep_outs)) {
           lo = mid;
         } else {
           hi = mid;
@@ -512,7 +564,8 @@ void PathPlanner::Tighten(std::vector<Vec3>* path) const {
         for (int k = 0; k < kTightenBisections; ++k) {
           const double mid = 0.5 * (cut_lo + cut_hi);
           const Vec3 first = w[i] + mid * in, second = w[i] + mid * out;
-          if (in_bounds(first) && in_bounds(second) && SegmentClear(first, second, clearance)) {
+          if (in_bounds(first) && in_bounds(second) &&
+              SegmentClear(first, second, clearance, keep_outs)) {
             cut_lo = mid;
           } else {
             cut_hi = mid;

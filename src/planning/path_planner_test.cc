@@ -149,6 +149,58 @@ TEST(PathPlannerTest, WithoutObstaclesReturnsStartAndGoal) {
   EXPECT_EQ(*planner.Plan(start, start), (std::vector<Vec3>{start, start}));
 }
 
+// Smallest scaled distance of segment [a, b] to a keep-out's centre, by dense sampling.
+double SampledKeepOutDistance(const Vec3& a, const Vec3& b, const KeepOut& k) {
+  double best = std::numeric_limits<double>::infinity();
+  for (int i = 0; i <= 1000; ++i) {
+    const Vec3 d = a + (i / 1000.0) * (b - a) - k.center;
+    best = std::min(best, Vec3(d.x(), d.y(), d.z() / k.z_scale).norm());
+  }
+  return best;
+}
+
+TEST(PathPlannerTest, KeepOutsAreGoneAroundAndCanSealTheWay) {
+  // A 3 × 3 × 2 m room without obstacles; a still drone's downwash ellipsoid (R = 0.3 m,
+  // z × 2) on the straight line, and a second one beside it.
+  const Vec3 lo(-1.5, -1.5, 0.2), hi(1.5, 1.5, 2.2);
+  const PathPlanner planner(lo, hi, {}, Options(0.0, 0.1));
+  const Vec3 start(-1.2, 0.0, 1.0), goal(1.2, 0.0, 1.0);
+  const std::vector<KeepOut> keep{{Vec3(0.0, 0.0, 1.0), 0.3, 2.0},
+                                  {Vec3(0.0, 0.45, 1.3), 0.3, 2.0}};
+  EXPECT_FALSE(planner.SegmentClear(start, goal, 0.0, keep));
+  PathPlanStatistics stats;
+  const std::optional<std::vector<Vec3>> path = planner.Plan(start, goal, keep, 0, &stats);
+  ASSERT_TRUE(path.has_value());
+  EXPECT_FALSE(stats.straight);
+  EXPECT_FALSE(stats.budget_exhausted);
+  EXPECT_GT(path->size(), 2u);
+  EXPECT_EQ(path->front(), start);
+  EXPECT_EQ(path->back(), goal);
+  for (std::size_t i = 1; i < path->size(); ++i) {
+    for (const KeepOut& k : keep) {
+      EXPECT_GE(SampledKeepOutDistance((*path)[i - 1], (*path)[i], k), k.radius - 1e-9)
+          << "segment " << i;
+    }
+  }
+  // Around the first ellipsoid's side: no longer than start → its rim → goal by much.
+  EXPECT_LT(PathLength(*path), 2.0 * std::hypot(1.2, 0.3) + 0.15);
+  // Without keep-outs the same call is the straight segment.
+  EXPECT_EQ(*planner.Plan(start, goal, {}, 0, nullptr), (std::vector<Vec3>{start, goal}));
+
+  // A goal inside a keep-out, and a wall of keep-outs across the room: no path.
+  EXPECT_FALSE(planner.Plan(start, goal, {{goal, 0.3, 2.0}}, 0, nullptr).has_value());
+  std::vector<KeepOut> wall;
+  for (double y = -1.5; y <= 1.5; y += 0.3) {
+    for (double z = 0.2; z <= 2.2; z += 0.5) wall.push_back({Vec3(0.0, y, z), 0.3, 2.0});
+  }
+  EXPECT_FALSE(planner.Plan(start, goal, wall, 0, &stats).has_value());
+  EXPECT_FALSE(stats.budget_exhausted);
+  // A bounded search stops early.
+  EXPECT_FALSE(planner.Plan(start, goal, keep, 5, &stats).has_value());
+  EXPECT_TRUE(stats.budget_exhausted);
+  EXPECT_EQ(stats.expanded_cells, 5);
+}
+
 TEST(PathPlannerTest, RejectsNonFiniteStartOrGoal) {
   const WallWithWindow wall;
   const PathPlanner planner(kMin, kMax, wall.Boxes(), Options(0.3));

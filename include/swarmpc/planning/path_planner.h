@@ -33,15 +33,25 @@ struct PathPlannerOptions {
   bool IsValid(std::string* error) const;
 };
 
+/// A region a path must also stay out of, beside the obstacles: the open ellipsoid
+/// {p : (p_x − c_x)² + (p_y − c_y)² + ((p_z − c_z) / z_scale)² < radius²} (a drone that stands
+/// still, with its downwash). radius ≥ 0, z_scale ≥ 1.
+struct KeepOut {
+  Vec3 center = Vec3::Zero();  ///< [m]
+  double radius = 0.0;         ///< [m]
+  double z_scale = 1.0;
+};
+
 /// How one `PathPlanner::Plan` call went (for logs and benchmarks).
 struct PathPlanStatistics {
-  bool straight = false;         ///< the straight segment start–goal was clear: no search
-  bool start_connected = false;  ///< the first segment was checked clear (see `Plan`)
-  bool goal_connected = false;   ///< the last segment was checked clear (see `Plan`)
-  int expanded_cells = 0;        ///< A* expansions [cells]
-  int grid_path_cells = 0;       ///< cells on the A* path before shortcutting
-  double search_seconds = 0.0;   ///< A* time, scratch initialisation included [s]
-  double total_seconds = 0.0;    ///< whole `Plan` call [s]
+  bool straight = false;          ///< the straight segment start–goal was clear: no search
+  bool start_connected = false;   ///< the first segment was checked clear (see `Plan`)
+  bool goal_connected = false;    ///< the last segment was checked clear (see `Plan`)
+  int expanded_cells = 0;         ///< A* expansions [cells]
+  int grid_path_cells = 0;        ///< cells on the A* path before shortcutting
+  bool budget_exhausted = false;  ///< the search stopped at `max_expanded_cells`
+  double search_seconds = 0.0;    ///< A* time, scratch initialisation included [s]
+  double total_seconds = 0.0;     ///< whole `Plan` call [s]
 };
 
 /// A coarse planner over a static world, in the world frame [m].
@@ -105,6 +115,14 @@ class PathPlanner {
   /// As above, and fills `statistics` (when not null).
   std::optional<std::vector<Vec3>> Plan(const Vec3& start, const Vec3& goal,
                                         PathPlanStatistics* statistics) const;
+  /// As above, and the path also keeps out of every `keep_outs` ellipsoid (its nodes, edges and
+  /// shortcut segments; start and goal must see a free cell outside them, else nullopt: no
+  /// fallback anchor). The search stops with nullopt after `max_expanded_cells` expansions
+  /// (> 0; 0 is unbounded), so that its time is bounded. Each edge test is O(keep_outs).
+  std::optional<std::vector<Vec3>> Plan(const Vec3& start, const Vec3& goal,
+                                        const std::vector<KeepOut>& keep_outs,
+                                        long max_expanded_cells,
+                                        PathPlanStatistics* statistics) const;
 
   /// True when every point of segment [a, b] [m] is at least `clearance` [m] from every obstacle,
   /// exact up to 1e-6 m (true may be returned when the minimum distance is within 1e-6 m below
@@ -121,6 +139,11 @@ class PathPlanner {
   /// O(size − from) `SegmentClear` calls.
   int FurthestVisible(const std::vector<Vec3>& path, const Vec3& position, int from,
                       double clearance) const;
+
+  /// True when segment [a, b] stays out of every keep-out (exact: the segment's distance to the
+  /// centre in the scaled metric is ≥ radius) and SegmentClear(a, b, clearance).
+  bool SegmentClear(const Vec3& a, const Vec3& b, double clearance,
+                    const std::vector<KeepOut>& keep_outs) const;
 
   /// True when the planner was given at least one obstacle.
   bool has_obstacles() const { return !obstacles_.empty(); }
@@ -151,12 +174,13 @@ class PathPlanner {
   Vec3 CellCenter(int x, int y, int z) const;
   Vec3 CellCenter(int cell) const;
   // Free cells of the 3×3×3 block around p's cell visible from p; empty when none.
-  std::vector<int> ConnectedCells(const Vec3& p) const;
+  std::vector<int> ConnectedCells(const Vec3& p, const std::vector<KeepOut>& keep_outs) const;
   // The fallback anchor for an unconnected start/goal; −1 when no cell is free.
   int NearestFreeCell(const Vec3& p) const;
-  std::vector<Vec3> Shortcut(const std::vector<Vec3>& waypoints) const;
+  std::vector<Vec3> Shortcut(const std::vector<Vec3>& waypoints,
+                             const std::vector<KeepOut>& keep_outs) const;
   // Slides interior waypoints toward their neighbours' chord while the path stays clear.
-  void Tighten(std::vector<Vec3>* path) const;
+  void Tighten(std::vector<Vec3>* path, const std::vector<KeepOut>& keep_outs) const;
 
   Vec3 bounds_min_, bounds_max_;
   std::vector<Polytope> obstacles_;

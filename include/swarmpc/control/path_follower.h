@@ -1,7 +1,9 @@
 // Where a drone heads next among static obstacles: the goal, or a waypoint of a coarse path.
 #pragma once
 
+#include <future>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "swarmpc/common/types.h"
@@ -17,12 +19,20 @@ namespace swarmpc {
 /// from where the drone is when no waypoint is in sight (it was pushed off the path) or when it
 /// made no progress along the path for `stall_time` seconds — at most once a second. Without
 /// obstacles, or when the goal is in sight, the target is the goal itself.
+///
+/// With a `latency` > 0 [s] the search runs off the control thread (`std::async`) and its path
+/// is taken at the first call at or after request time + latency, waiting for it only if it is
+/// not done by then: a control step never runs a search, and the result depends only on the
+/// inputs, never on the timing (deterministic). Until the first path arrives the target is the
+/// goal; while a later one is under way, the old path. One search at a time.
 class PathFollower {
  public:
   /// `planner` may be null (open space: the target is always the goal). `sight_clearance` [m]:
   /// the clearance a line of sight needs (body radius + margin, less than the planner's).
   PathFollower(std::shared_ptr<const PathPlanner> planner, double sight_clearance,
-               double stall_time = 4.0);
+               double stall_time = 4.0, double latency = 0.0);
+  ~PathFollower();
+  PathFollower(PathFollower&&) = default;
 
   /// The target for this step. `time` [s] is the control time (for the stall test).
   Vec3 Target(const Vec3& position, const Vec3& goal, double time);
@@ -32,10 +42,15 @@ class PathFollower {
 
  private:
   void Replan(const Vec3& position, const Vec3& goal, double time);
+  void Take(std::optional<std::vector<Vec3>> path, const Vec3& position, double time);
 
   std::shared_ptr<const PathPlanner> planner_;
   double sight_clearance_;
   double stall_time_;
+  double latency_;
+  std::future<std::optional<std::vector<Vec3>>> pending_;  // the search under way
+  double pending_ready_ = 0.0;                             // when its path is taken [s]
+  Vec3 pending_from_ = Vec3::Zero();                       // where it was asked from
   std::vector<Vec3> path_;
   Vec3 planned_goal_ = Vec3::Constant(1e300);
   int next_ = 0;  // index of the current target waypoint in path_

@@ -1,5 +1,6 @@
 #include "swarmpc/control/corridor_mpc.h"
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -39,14 +40,30 @@ bool CorridorMpcOptions::IsValid(std::string* error) const {
   return risk.IsValid(error);
 }
 
+namespace {
+
+PathPlannerOptions PlannerOptions(const CorridorMpcOptions& o, double resolution) {
+  PathPlannerOptions po;
+  po.resolution = resolution;
+  po.clearance = o.ObstacleDistance() + 0.5 * o.MaxStep() + 0.05;  // a little more than the rows
+  return po;
+}
+
+}  // namespace
+
 std::shared_ptr<const PathPlanner> CorridorMpcOptions::MakePathPlanner(
     const WorldSpec& world) const {
   if (world.obstacles.empty()) return nullptr;
-  PathPlannerOptions po;
-  po.resolution = corridor.planner_resolution;
-  po.clearance = ObstacleDistance() + 0.5 * MaxStep() + 0.05;  // a little more than the rows
   return std::make_shared<PathPlanner>(world.bounds_min, world.bounds_max, world.ObstacleShapes(),
-                                       po);
+                                       PlannerOptions(*this, corridor.planner_resolution));
+}
+
+std::shared_ptr<const PathPlanner> CorridorMpcOptions::MakeDetourPlanner(
+    const WorldSpec& world, const std::shared_ptr<const PathPlanner>& path_planner) const {
+  const double resolution = std::min(corridor.planner_resolution, PairRadius() / 3.0);
+  if (path_planner && resolution == corridor.planner_resolution) return path_planner;
+  return std::make_shared<PathPlanner>(world.bounds_min, world.bounds_max, world.ObstacleShapes(),
+                                       PlannerOptions(*this, resolution));
 }
 
 namespace {

@@ -93,12 +93,16 @@ TEST(InterSampleRadiusTest, SamplesThatKeepItKeepRBetweenThem) {
 /// what the guarantee promises holds exactly.
 class CorridorModelFlight : public ::testing::Test {
  protected:
-  void Fly(int drones, double spread, unsigned seed, int ticks) {
+  void Fly(int drones, double spread, unsigned seed, int ticks, const WorldSpec& world = {}) {
     const VehicleParams vehicle = FireflyParams();
     CorridorMpcOptions o;
     o.tracking.body_radius = vehicle.body_radius;
     o.corridor = CorridorSpecForVehicle(CorridorSpec{}, vehicle);
-    CorridorMpc mpc(vehicle, WorldSpec{}, drones, o);
+    CorridorMpc mpc(vehicle, world, drones, o);
+    const std::vector<Polytope> shapes = world.ObstacleShapes();
+    // The rows keep every sample d_min + max_step/2 from a polytope, so every point between
+    // samples d_min from it.
+    const double d_min = o.ObstacleDistance();
     const DiscreteLinearModel& model = mpc.problem().tracking().model();
     const double base = o.PairRadius();
     const double grown = InterSampleRadius(base, o.MaxStep());
@@ -113,6 +117,7 @@ class CorridorModelFlight : public ::testing::Test {
       const Vec3 p(u(rng), u(rng), 0.5 * u(rng));
       bool apart = true;
       for (const Vec3& q : starts) apart = apart && Scaled(p - q, z).norm() > 1.2 * grown;
+      for (const Polytope& poly : shapes) apart = apart && poly.SignedDistance(p) > 2.0 * d_min;
       if (apart) starts.push_back(p);
     }
     std::vector<Vec3> goals = starts;
@@ -151,6 +156,15 @@ class CorridorModelFlight : public ::testing::Test {
               }
             }
           }
+          // The obstacles: every committed segment, sampled every 1/20 of a step.
+          for (int l = 1; l < n_h; ++l) {
+            for (const Polytope& poly : shapes) {
+              for (int q = 0; q <= 20; ++q) {
+                const Vec3 at = plans[i][l] + (q / 20.0) * (plans[i][l + 1] - plans[i][l]);
+                min_obstacle_ = std::min(min_obstacle_, poly.SignedDistance(at) - d_min);
+              }
+            }
+          }
         }
       }
       // The model moves each drone to its plan's x_1.
@@ -162,8 +176,11 @@ class CorridorModelFlight : public ::testing::Test {
       }
     }
     base_ = base;
+    max_step_ = o.MaxStep();
   }
   double min_sample_ = 1e300, min_swept_ = 1e300, base_ = 0.0;
+  double min_obstacle_ = 1e300,
+         max_step_ = 0.0;  // smallest distance of a committed segment beyond d_min [m]
   int reached_ = 0;
 };
 
@@ -172,6 +189,27 @@ TEST_F(CorridorModelFlight, CommittedPlansNeverComeCloserThanTheirRadius) {
     SCOPED_TRACE(seed);
     Fly(8, 2.5, seed, 80);
     EXPECT_GE(min_swept_, base_ - 2 * kTol);  // between samples as well
+  }
+  EXPECT_GT(reached_, 0);
+}
+
+TEST_F(CorridorModelFlight, CommittedPlansStayInTheirCellsAmongPillars) {
+  // Three pillars across the swarm's volume: hard rows at the shifted plans' points, so the
+  // whole committed trajectory stays d_min clear and every next problem is feasible.
+  WorldSpec world;
+  for (const Vec3& c : {Vec3(0.0, 0.0, 0.0), Vec3(1.8, -1.2, 0.0), Vec3(-1.5, 1.5, 0.0)}) {
+    ObstacleSpec o;
+    o.kind = ObstacleSpec::Kind::kBox;
+    o.shape = Polytope::Box(c, Vec3(0.6, 0.6, 6.0));
+    world.obstacles.push_back(o);
+  }
+  for (unsigned seed : {4u, 5u}) {
+    SCOPED_TRACE(seed);
+    Fly(6, 3.0, seed, 80, world);
+    EXPECT_GE(min_swept_, base_ - 2 * kTol);
+    EXPECT_GE(min_obstacle_, -2 * kTol);
+    // The plans press on a pillar's rows (samples at d_min + max_step/2): the test bites.
+    EXPECT_LT(min_obstacle_, 0.5 * max_step_);
   }
   EXPECT_GT(reached_, 0);
 }

@@ -78,6 +78,11 @@ CorridorQpProblem::CorridorQpProblem(const VehicleParams& vehicle, const WorldSp
   sensing_.max_moving = moving_rows_;
   sensing_.planner = options_.MakePathPlanner(world);
   sensing_.sight_clearance = options_.ObstacleDistance();
+  sensing_.plan_latency_s = 3 * options_.tracking.dt;  // off the control thread
+  sensing_.detour = true;
+  sensing_.detour_planner = options_.MakeDetourPlanner(world, sensing_.planner);
+  sensing_.detour_radius = 1.25 * pair_radius_;  // room for the planes around the path
+  sensing_.detour_z_scale = c.z_scale;
 }
 
 CorridorQpProblem::~CorridorQpProblem() = default;

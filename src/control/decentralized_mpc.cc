@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <tuple>
 
+#include "detour_yield.h"
 #include "orca_common.h"
 #include "plan_link.h"
 #include "swarm_commands.h"
@@ -50,14 +51,30 @@ struct DecentralizedMpc::Shared {
   internal::PlanRing plans;
 };
 
+namespace {
+
+internal::DetourYield::Options DetourOptions(const DroneSensing& sensing) {
+  internal::DetourYield::Options o;
+  o.planner = sensing.detour_planner;
+  o.keep_out_radius = sensing.detour_radius;
+  o.z_scale = sensing.detour_z_scale;
+  o.sight_clearance = sensing.sight_clearance;
+  return o;
+}
+
+}  // namespace
+
 struct DecentralizedMpc::Drone {
-  Drone(std::shared_ptr<const PathPlanner> planner, double sight_clearance)
-      : follower(std::move(planner), sight_clearance) {}
+  explicit Drone(const DroneSensing& sensing)
+      : follower(sensing.planner, sensing.sight_clearance, 4.0, sensing.plan_latency_s),
+        detour(DetourOptions(sensing)) {}
   std::unique_ptr<DroneProblemData> data;
   internal::PlanMemory plan;  // the last flown plan
   PathFollower follower;
   internal::StallYield stall_yield;
-  internal::PlanInbox received;    // plans from neighbours (share_plans)
+  internal::DetourYield detour;
+  std::vector<internal::YieldNeighbor> yield_neighbors;  // scratch
+  internal::PlanInbox received;                          // plans from neighbours (share_plans)
   internal::ErrorRecords tracked;  // prediction errors per neighbour / moving obstacle
   // Scratch, reused every step.
   std::vector<int> ids;  // the chosen neighbours
@@ -87,7 +104,7 @@ DecentralizedMpc::DecentralizedMpc(std::shared_ptr<const DroneProblem> problem,
   const size_t moving_max =
       static_cast<size_t>(std::min<int>(sensing.max_moving, static_cast<int>(sh.moving.size())));
   for (int i = 0; i < num_agents; ++i) {
-    auto d = std::make_unique<Drone>(sensing.planner, sensing.sight_clearance);
+    auto d = std::make_unique<Drone>(sensing);
     d->data = problem_->CreateData();
     d->plan.Reset(n_h);
     d->ids.reserve(3 * k_max + 1);
@@ -95,6 +112,7 @@ DecentralizedMpc::DecentralizedMpc(std::shared_ptr<const DroneProblem> problem,
     d->nb_vel = d->nb_pos;
     d->mv_pos.assign(moving_max, plan);
     d->neighbors.reserve(k_max);
+    d->yield_neighbors.reserve(3 * k_max + 1);
     d->moving.reserve(moving_max);
     drones_.push_back(std::move(d));
   }
@@ -265,8 +283,18 @@ void DecentralizedMpc::StepOne(int i, const Inputs& in, DecentralizedMpcResult* 
     s.x0 = x0;
     const Vec3 p0 = Position(x0);
     const Vec3& goal = in.goals[is];
-    s.target = d.stall_yield.Adjust(i, p0, goal, d.follower.Target(p0, goal, in.time), in.time,
-                                    d.ids, [&](int j) { return AsState(in.Seen(i, j)); });
+    const Vec3 target = d.follower.Target(p0, goal, in.time);
+    if (problem_->sensing().detour) {
+      d.yield_neighbors.clear();
+      for (int j : d.ids) {
+        const PerceivedMotion m = in.Seen(i, j);
+        d.yield_neighbors.push_back({j, m.position, m.velocity, in.goals[static_cast<size_t>(j)]});
+      }
+      s.target = d.detour.Adjust(i, p0, goal, target, in.time, d.yield_neighbors);
+    } else {
+      s.target = d.stall_yield.Adjust(i, p0, goal, target, in.time, d.ids,
+                                      [&](int j) { return AsState(in.Seen(i, j)); });
+    }
     s.neighbors = d.neighbors;
     s.moving = d.moving;
     s.obstacles = d.near_obstacles;

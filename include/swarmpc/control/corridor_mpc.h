@@ -44,6 +44,11 @@ struct CorridorMpcOptions {
   double MaxStep() const { return tracking.limits.velocity.norm() * tracking.dt; }
   /// The global path planner of `world`'s obstacles (nullptr without obstacles).
   std::shared_ptr<const PathPlanner> MakePathPlanner(const WorldSpec& world) const;
+  /// The grid of the deadlock detours (docs/corridor.md): `world`'s bounds and obstacles with
+  /// cells of min(planner_resolution, R / 3), so that a gap between two still drones shows;
+  /// `path_planner` itself when that is the same grid.
+  std::shared_ptr<const PathPlanner> MakeDetourPlanner(
+      const WorldSpec& world, const std::shared_ptr<const PathPlanner>& path_planner) const;
 };
 
 /// A half-space a·p ≥ b on a drone's position p [m].

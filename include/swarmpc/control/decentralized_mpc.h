@@ -63,6 +63,17 @@ struct DroneSensing {
   /// the clearance [m] a line of sight to a waypoint needs.
   std::shared_ptr<const PathPlanner> planner;
   double sight_clearance = 0.0;
+  /// > 0: the path searches run off the control thread, taken this long [s] after they are
+  /// asked for (`PathFollower`, deterministic); 0: in the control step.
+  double plan_latency_s = 0.0;
+  /// Deadlocks: with `detour`, a stalled drone detours around the neighbours that stand still
+  /// on `detour_planner`'s grid (may be null: no detours), keeping `detour_radius` [m] from them
+  /// in the metric z-scaled by `detour_z_scale`, else yields by priority along its trail
+  /// (docs/corridor.md); without, the ORCA-MPC retreat rule (docs/orca.md).
+  bool detour = false;
+  std::shared_ptr<const PathPlanner> detour_planner;
+  double detour_radius = 0.0;
+  double detour_z_scale = 1.0;
 };
 
 /// A neighbour of the drone, as predicted for its problem.

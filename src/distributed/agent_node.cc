@@ -112,7 +112,7 @@ AgentResult RunAgent(const Scenario& scenario, const std::string& name,
   const size_t is = static_cast<size_t>(self);
   const double dt = scenario.controller.dt;
   const bool lockstep = options.mode == TimeMode::kLockStep;
-  const bool share_plans = scenario.controller.orca.share_plans;
+  const bool share_plans = SharesPlans(scenario);
   const long delay_ticks = static_cast<long>(std::ceil(faults.delay_s / dt - 1e-9));
 
   dds::Participant participant(options.dds);

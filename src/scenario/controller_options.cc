@@ -101,4 +101,8 @@ Perception PerceptionFor(const Scenario& scenario) {
                     scenario.controller.dt, DeriveSeed(scenario.simulation.seed, 3));
 }
 
+bool SharesPlans(const Scenario& scenario) {
+  return scenario.controller.type == "corridor-mpc" || scenario.controller.orca.share_plans;
+}
+
 }  // namespace swarmpc

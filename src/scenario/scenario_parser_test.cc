@@ -15,6 +15,7 @@
 
 #include "parser_test_util.h"
 #include "swarmpc/scenario/builtin_scenarios.h"
+#include "swarmpc/scenario/controller_options.h"
 
 namespace swarmpc {
 namespace {
@@ -131,8 +132,9 @@ TEST(ScenarioParserTest, MinimalDocumentGetsTheDefaults) {
   EXPECT_EQ(s.world.bounds_min, defaults.world.bounds_min);
   EXPECT_EQ(s.world.bounds_max, defaults.world.bounds_max);
   EXPECT_TRUE(s.world.obstacles.empty());
-  // No `type`: the decentralised ORCA-MPC, one worker thread, the OrcaSpec defaults.
-  EXPECT_EQ(s.controller.type, "orca-mpc");
+  // No `type`: the decentralised safe-corridor MPC, one worker thread, the OrcaSpec defaults.
+  EXPECT_EQ(s.controller.type, "corridor-mpc");
+  EXPECT_TRUE(SharesPlans(s)) << "corridor-mpc always flies on shared plans";
   EXPECT_EQ(s.controller.threads, 1);
   EXPECT_DOUBLE_EQ(s.controller.orca.tau, 2.0);
   EXPECT_DOUBLE_EQ(s.controller.orca.tau_min, 0.5);
@@ -479,8 +481,8 @@ TEST(ScenarioParserTest, OrcaKeysParseIntoOrcaSpec) {
   }
   // Keys left out keep their defaults; the range ends are accepted.
   const Scenario s = ParseScenario(
-      OneAgent("controller: {orca: {tau: 0.5, tau_min: 0.5, z_scale: 1, max_neighbors: 1,"
-               " right_hand_bias: 0, penalty: {l1: 0}}}\n"),
+      OneAgent("controller: {type: orca-mpc, orca: {tau: 0.5, tau_min: 0.5, z_scale: 1,"
+               " max_neighbors: 1, right_hand_bias: 0, penalty: {l1: 0}}}\n"),
       "t.yaml");
   const OrcaSpec& o = s.controller.orca;
   EXPECT_EQ(s.controller.type, "orca-mpc");
@@ -496,7 +498,9 @@ TEST(ScenarioParserTest, OrcaKeysParseIntoOrcaSpec) {
   EXPECT_EQ(o.max_obstacles, 6);
   EXPECT_DOUBLE_EQ(o.planner_resolution, 0.25);
   // An override reaches the same fields.
-  EXPECT_DOUBLE_EQ(ParseScenario(kMinimal, "t.yaml", {ParseOverride("controller.orca.tau=4")})
+  EXPECT_DOUBLE_EQ(ParseScenario(kMinimal, "t.yaml",
+                                 {ParseOverride("controller.type=orca-mpc"),
+                                  ParseOverride("controller.orca.tau=4")})
                        .controller.orca.tau,
                    4.0);
 }
@@ -544,7 +548,11 @@ TEST(ScenarioParserTest, OrcaRangeErrorsNameFileLineAndKey) {
        "tau_min (0.5) must be <= tau (0.3); lower tau_min too"},
   };
   ExpectErrors(orca, orca_errors);
-  ExpectError(OneAgent("controller: {orca: 3}\n"), 3, "controller.orca", "expected a mapping");
+  ExpectError(OneAgent("controller: {type: orca-mpc, orca: 3}\n"), 3, "controller.orca",
+              "expected a mapping");
+  // Not for the default type, corridor-mpc (its settings are under `corridor`).
+  ExpectError(OneAgent("controller: {orca: {tau: 2}}\n"), 3, "controller.orca",
+              "(for controller type corridor-mpc)");
   // orca belongs to the ORCA types only.
   for (const char* type : {"tracking", "centralized", "centralized-joint"}) {
     SCOPED_TRACE(type);
@@ -555,15 +563,16 @@ TEST(ScenarioParserTest, OrcaRangeErrorsNameFileLineAndKey) {
     EXPECT_NE(e.what.find(std::string("(for controller type ") + type + ")"), std::string::npos)
         << e.what;
   }
-  // ... and the centralised keys to the centralised types: not to the default orca-mpc.
+  // ... and the centralised keys to the centralised types: not to the default corridor-mpc.
   ExpectHeaderErrors({
       {"controller:\n  agent_margin: 0.3\n", 4, "controller.agent_margin",
-       "(for controller type orca-mpc)"},
+       "(for controller type corridor-mpc)"},
       {"controller:\n  type: orca\n  method: sqp\n", 5, "controller.method", "unknown key"},
   });
-  ExpectError(kMinimal, 0, "controller.orca.max_neighbors",
-              "(from --set controller.orca.max_neighbors=0)",
-              {ParseOverride("controller.orca.max_neighbors=0")}, "--set");
+  ExpectError(
+      kMinimal, 0, "controller.orca.max_neighbors", "(from --set controller.orca.max_neighbors=0)",
+      {ParseOverride("controller.type=orca-mpc"), ParseOverride("controller.orca.max_neighbors=0")},
+      "--set");
 }
 
 TEST(ScenarioParserTest, ControllerThreads) {

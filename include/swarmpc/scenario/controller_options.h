@@ -36,6 +36,11 @@ CorridorMpcOptions CorridorMpcOptionsFor(const Scenario& scenario);
 /// neighbours, plan sharing), the centralised margins, prism and penalty, `time_budget`.
 ObcaRiskMpcOptions ObcaRiskMpcOptionsFor(const Scenario& scenario);
 
+/// Whether the drones of `scenario`'s controller broadcast their plans and predict each other
+/// from them (the distributed agents then publish plans and wait for them): `corridor-mpc`
+/// always (its corridors are built from the plans), the other types as `orca.share_plans` says.
+bool SharesPlans(const Scenario& scenario);
+
 /// How `scenario`'s drones perceive each other and the moving obstacles: its observation noise
 /// and radio link, seeded from `simulation.seed` (the same in the simulator and in every
 /// distributed agent).

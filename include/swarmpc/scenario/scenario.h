@@ -60,10 +60,11 @@ struct SimulationSpec {
 
 /// Controller settings shared by the controller types.
 struct ControllerSpec {
-  /// `orca-mpc` (decentralised, the default), `corridor-mpc` (decentralised safe corridors,
-  /// docs/corridor.md), `orca`, `tracking`, `centralized`, `centralized-joint`, `obca-risk`
-  /// (decentralised polyhedral risk-aware, docs/risk.md).
-  std::string type = "orca-mpc";
+  /// `corridor-mpc` (decentralised safe corridors, the default, docs/corridor.md), `orca-mpc`
+  /// (decentralised soft ORCA rows, the thesis baseline, docs/orca.md), `orca`, `tracking`,
+  /// `centralized`, `centralized-joint`, `obca-risk` (decentralised polyhedral risk-aware,
+  /// docs/risk.md).
+  std::string type = "corridor-mpc";
   double dt = 0.1;                 ///< control period [s], a multiple of the physics step
   int horizon = 20;                ///< prediction steps T ≥ 1
   std::string solver = "riccati";  ///< QP backend by name (`MakeQpSolver`)

@@ -148,14 +148,16 @@ TEST(StepMallocsTest, OrcaMpcStepAllocatesNothingAfterWarmUp) {
 #ifndef SWARMPC_COUNT_MALLOC
   GTEST_SKIP() << "malloc is not countable under AddressSanitizer";
 #else
-  // On one thread or on two (oneTBB reuses its task storage), for every risk measure.
-  constexpr int kWarmUp = 5, kSteps = 10;
+  // On one thread or on two (oneTBB reuses its task storage), for every risk measure. Two
+  // threads warm up longer: a oneTBB worker that first joins the arena after the warm-up
+  // allocates its task pool then (seen once in a loaded parallel ctest run after 5 steps).
+  constexpr int kWarmUp = 5, kSteps = 10, kWarmUpTwoThreads = 30;
   EXPECT_EQ(OrcaMpcStepMallocs(1, false, RiskType::kDeterministic, kWarmUp, kSteps), 0);
   EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kDeterministic, kWarmUp, kSteps), 0);
-  EXPECT_EQ(OrcaMpcStepMallocs(2, false, RiskType::kDeterministic, kWarmUp, kSteps), 0);
+  EXPECT_EQ(OrcaMpcStepMallocs(2, false, RiskType::kDeterministic, kWarmUpTwoThreads, kSteps), 0);
   EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kChance, kWarmUp, kSteps), 0);
   EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kCvar, kWarmUp, kSteps), 0);
-  EXPECT_EQ(OrcaMpcStepMallocs(2, true, RiskType::kCvar, kWarmUp, kSteps), 0);
+  EXPECT_EQ(OrcaMpcStepMallocs(2, true, RiskType::kCvar, kWarmUpTwoThreads, kSteps), 0);
   EXPECT_EQ(OrcaMpcStepMallocs(1, true, RiskType::kDrCvar, kWarmUp, kSteps), 0);
 #endif
 }
@@ -164,9 +166,9 @@ TEST(StepMallocsTest, CorridorMpcStepAllocatesNothingAfterWarmUp) {
 #ifndef SWARMPC_COUNT_MALLOC
   GTEST_SKIP() << "malloc is not countable under AddressSanitizer";
 #else
-  constexpr int kWarmUp = 5, kSteps = 10;
+  constexpr int kWarmUp = 5, kSteps = 10, kWarmUpTwoThreads = 30;  // as for orca-mpc
   EXPECT_EQ(CorridorMpcStepMallocs(1, RiskType::kDeterministic, kWarmUp, kSteps), 0);
-  EXPECT_EQ(CorridorMpcStepMallocs(2, RiskType::kDeterministic, kWarmUp, kSteps), 0);
+  EXPECT_EQ(CorridorMpcStepMallocs(2, RiskType::kDeterministic, kWarmUpTwoThreads, kSteps), 0);
   EXPECT_EQ(CorridorMpcStepMallocs(1, RiskType::kCvar, kWarmUp, kSteps), 0);
 #endif
 }

@@ -60,7 +60,13 @@ std::shared_ptr<const PathPlanner> CorridorMpcOptions::MakePathPlanner(
 
 std::shared_ptr<const PathPlanner> CorridorMpcOptions::MakeDetourPlanner(
     const WorldSpec& world, const std::shared_ptr<const PathPlanner>& path_planner) const {
-  const double resolution = std::min(corridor.planner_resolution, PairRadius() / 3.0);
+  // Coarser in a big world, so that the grid stays within kDetourCells (a 40 m cube at 0.25 m
+  // would be 4 million cells): the detours then only find wider gaps.
+  constexpr double kDetourCells = 1e6;
+  const Vec3 extent = (world.bounds_max - world.bounds_min).cwiseMax(0.0);
+  const double coarsest = std::cbrt(extent.prod() / kDetourCells);
+  const double resolution =
+      std::max(std::min(corridor.planner_resolution, PairRadius() / 3.0), coarsest);
   if (path_planner && resolution == corridor.planner_resolution) return path_planner;
   return std::make_shared<PathPlanner>(world.bounds_min, world.bounds_max, world.ObstacleShapes(),
                                        PlannerOptions(*this, resolution));

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
 #include <vector>
 
@@ -212,6 +213,27 @@ TEST_F(CorridorModelFlight, CommittedPlansStayInTheirCellsAmongPillars) {
     EXPECT_LT(min_obstacle_, 0.5 * max_step_);
   }
   EXPECT_GT(reached_, 0);
+}
+
+TEST(CorridorMpcOptionsTest, TheDetourGridStaysBoundedInABigWorld) {
+  // A 40 m cube (a 256-drone sphere swap) at the default 0.25 m would be 4.1 million cells,
+  // more than a PathPlanner takes: the detour grid coarsens instead of refusing the world.
+  const VehicleParams vehicle = FireflyParams();
+  CorridorMpcOptions o;
+  o.tracking.body_radius = vehicle.body_radius;
+  o.corridor = CorridorSpecForVehicle(CorridorSpec{}, vehicle);
+  WorldSpec world;
+  world.bounds_min = Vec3(-20, -20, 0);
+  world.bounds_max = Vec3(20, 20, 40);
+  const std::shared_ptr<const PathPlanner> grid = o.MakeDetourPlanner(world, nullptr);
+  const auto& n = grid->grid_size();
+  EXPECT_LE(static_cast<double>(n[0]) * n[1] * n[2], 1.01e6);
+  EXPECT_NO_THROW(CorridorMpc(vehicle, world, 4, o));
+  // A small world keeps the fine cells: min(planner_resolution, R / 3).
+  world.bounds_min = Vec3(-1.5, -1.5, 0.2);
+  world.bounds_max = Vec3(1.5, 1.5, 2.2);
+  EXPECT_LE(o.MakeDetourPlanner(world, nullptr)->cell_size().maxCoeff(),
+            std::min(o.corridor.planner_resolution, o.PairRadius() / 3.0) + 1e-12);
 }
 
 }  // namespace

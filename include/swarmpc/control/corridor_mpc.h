@@ -45,8 +45,9 @@ struct CorridorMpcOptions {
   /// The global path planner of `world`'s obstacles (nullptr without obstacles).
   std::shared_ptr<const PathPlanner> MakePathPlanner(const WorldSpec& world) const;
   /// The grid of the deadlock detours (docs/corridor.md): `world`'s bounds and obstacles with
-  /// cells of min(planner_resolution, R / 3), so that a gap between two still drones shows;
-  /// `path_planner` itself when that is the same grid.
+  /// cells of min(planner_resolution, R / 3), so that a gap between two still drones shows,
+  /// coarser where that would exceed a million cells; `path_planner` itself when that is the
+  /// same grid.
   std::shared_ptr<const PathPlanner> MakeDetourPlanner(
       const WorldSpec& world, const std::shared_ptr<const PathPlanner>& path_planner) const;
 };

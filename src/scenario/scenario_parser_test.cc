@@ -575,6 +575,22 @@ TEST(ScenarioParserTest, OrcaRangeErrorsNameFileLineAndKey) {
       "--set");
 }
 
+TEST(ScenarioParserTest, ATypeOverrideDropsTheOldTypesKeysAndKeepsTheOthersIntact) {
+  // crossing-noisy's controller: orca settings, then a risk mapping. --controller corridor-mpc
+  // drops `orca` (not used by corridor-mpc); the risk mapping and the other override keep
+  // their values (dropping once overwrote `risk` with the threads override's "1").
+  const std::string doc = OneAgent(
+      "controller:\n  type: orca-mpc\n  orca: {agent_margin: 0.0, share_plans: true}\n"
+      "  risk: {type: cvar, alpha: 0.05, theta: 0.001, samples: 12}\n");
+  const Scenario s = ParseScenario(
+      doc, "t.yaml",
+      {ParseOverride("controller.threads=1"), ParseOverride("controller.type=corridor-mpc")});
+  EXPECT_EQ(s.controller.type, "corridor-mpc");
+  EXPECT_EQ(s.controller.threads, 1);
+  EXPECT_EQ(s.controller.risk.type, RiskType::kCvar);
+  EXPECT_EQ(s.controller.risk.samples, 12);
+}
+
 TEST(ScenarioParserTest, ControllerThreads) {
   for (const int n : {0, 1, 8, 1024}) {
     const Scenario s =

@@ -216,13 +216,21 @@ class MapReader {
   /// `Allow` to reject) and returns their keys.
   std::vector<std::string> DropFileKeysNotIn(const std::vector<std::string>& allowed) {
     std::vector<std::string> dropped;
-    std::erase_if(entries_, [&](const Entry& entry) {
-      if (std::find(allowed.begin(), allowed.end(), entry.name) != allowed.end()) return false;
+    // Copies into a new vector, never assigns an Entry: assigning a YAML::Node writes into the
+    // node it refers to (std::erase_if's moves overwrote the document's other keys, e.g. a
+    // `risk:` mapping with an override's value).
+    std::vector<Entry> kept;
+    kept.reserve(entries_.size());
+    for (const Entry& entry : entries_) {
       const std::string key = Key(entry.name);
-      if (ctx_.FromOverride(key)) return false;
-      dropped.push_back(ctx_.file() + ":" + std::to_string(LineOf(entry.name_node)) + ": " + key);
-      return true;
-    });
+      if (std::find(allowed.begin(), allowed.end(), entry.name) != allowed.end() ||
+          ctx_.FromOverride(key)) {
+        kept.push_back(entry);
+      } else {
+        dropped.push_back(ctx_.file() + ":" + std::to_string(LineOf(entry.name_node)) + ": " + key);
+      }
+    }
+    entries_.swap(kept);
     return dropped;
   }
 

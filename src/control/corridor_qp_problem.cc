@@ -132,12 +132,6 @@ DroneSolution CorridorQpProblem::Solve(const DroneSituation& s, DroneProblemData
   ReferencePoints(s, &d);
   d.qp.x0 = s.x0;
   d.violation = 0.0;
-  // A neighbour whose newest plan is missing while it may reach this drone within the
-  // horizon: keep the own committed plan, around which it planned.
-  const double reach = pair_radius_ + 2.0 * options_.MaxStep() * options_.tracking.horizon;
-  for (const TrackedNeighbor& nb : s.neighbors) {
-    if (nb.plan_late && s.have_plan && (Position(s.x0) - nb.pos[0]).norm() < reach) return {};
-  }
   for (int l = 1; l <= options_.tracking.horizon; ++l) {
     OcpQpStage& st = d.qp.stages[static_cast<size_t>(l)];
     internal::TrackTarget(s.target, &st);
@@ -208,6 +202,13 @@ void CorridorQpProblem::NeighborRows(const DroneSituation& s, int l, Data* d) co
     const bool same_pair = s.have_plan ? nb.plan_age == 1 : nb.plan_age < 0;
     const bool reciprocal = same_pair && nb.silent_margin == 0.0;
     double radius = pair_radius_ + nb.silent_margin;
+    // A lost newest plan: the whole avoidance (not reciprocal, age > 1) around the last plan
+    // held, shifted by its age and grown by half a longest step per tick it is older than one
+    // (the neighbour has replanned since). Falling back to the own shifted plan instead made
+    // most ticks of a lossy link fall back (crossing-noisy: 1 304 fallbacks, 5 collisions).
+    if (nb.plan_late && nb.plan_age > 1) {
+      radius += 0.5 * static_cast<double>(nb.plan_age - 1) * options_.MaxStep();
+    }
     if (nb.errors != nullptr) {
       const Vec3 away = own - pj;
       const double dist = away.norm();

@@ -36,6 +36,14 @@ TEST(CorridorMpcClosedLoopTest, CircleSwapOfSixteenArrivesWithClearance) {
   ExpectSafeArrival(r.metrics);
 }
 
+TEST(CorridorMpcClosedLoopTest, ALossyNoisyLinkIsFlownWithoutFallingBack) {
+  // crossing-noisy: 20 % of plan messages lost, 0.1 s delay, 0.1 m observation noise. A lost
+  // plan is avoided around the last one held; falling back to the own shifted plan instead
+  // made most ticks fall back and 5 drones collide.
+  const RunResult r = RunScenario(Corridor("crossing-noisy", 20.0), RunOptions::MetricsOnly());
+  ExpectSafeArrival(r.metrics);
+}
+
 TEST(CorridorMpcClosedLoopTest, SameTrajectoryForAnyThreadCount) {
   Scenario s = Corridor("hexagon-swap", 3.0);
   s.controller.threads = 1;

@@ -33,8 +33,9 @@ namespace swarmpc {
 ///     corridors whenever a plan inside them exists;
 ///  6. one structured QP, warm-started from the shifted previous solution (a failed warm solve
 ///     is retried cold).
-/// A neighbour that broadcast plans but whose newest plan is late (older than this drone's own)
-/// fails the solve: the drone keeps its own previous plan, which that neighbour planned around.
+/// A neighbour whose newest plan was lost (older than this drone's own) is avoided around the
+/// last plan held from it, not reciprocally, with R' grown by max_step/2 per tick it is older
+/// than one (docs/corridor.md, "What it needs from communication").
 class CorridorQpProblem final : public DroneProblem {
  public:
   /// Throws std::invalid_argument for an unknown QP backend or a planner that cannot be built

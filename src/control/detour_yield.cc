@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace swarmpc::internal {
 namespace {
@@ -38,13 +39,10 @@ Vec3 DetourYield::Adjust(int self, const Vec3& p, const Vec3& goal, const Vec3& 
   }
   Record(p);
   if (mode_ == Mode::kDetour) {
-    const Vec3 waypoint = DetourTarget(p, time);
-    if (mode_ == Mode::kDetour) return waypoint;
-    if (mode_ == Mode::kNormal) {
-      Progressed(dist, time);
-      return target;
-    }
-    if (StartRetreat(self, p, neighbors, time)) return RetreatTarget(p);
+    const std::optional<Vec3> waypoint = DetourTarget(p, time);
+    if (waypoint && mode_ == Mode::kDetour) return *waypoint;
+    // The goal in sight, or stuck on the detour too: then yield, else wait.
+    if (!waypoint && StartRetreat(self, p, neighbors, time)) return RetreatTarget(p);
     mode_ = Mode::kNormal;
     Progressed(dist, time);
     return target;
@@ -64,7 +62,7 @@ Vec3 DetourYield::Adjust(int self, const Vec3& p, const Vec3& goal, const Vec3& 
     mode_ = Mode::kDetour;
     best_remaining_ = 1e300;
     best_time_ = time;
-    return DetourTarget(p, time);
+    return DetourTarget(p, time).value_or(target);  // never stuck on its first step
   }
   if (StartRetreat(self, p, neighbors, time)) return RetreatTarget(p);
   best_time_ = time;
@@ -110,7 +108,7 @@ bool DetourYield::PlanDetour(const Vec3& p, const Vec3& goal,
   return true;
 }
 
-Vec3 DetourYield::DetourTarget(const Vec3& p, double time) {
+std::optional<Vec3> DetourYield::DetourTarget(const Vec3& p, double time) {
   // The furthest waypoint in sight: O(W) segment tests for W waypoints.
   const int last = static_cast<int>(path_.size()) - 1;
   for (int i = last; i > next_; --i) {
@@ -133,8 +131,7 @@ Vec3 DetourYield::DetourTarget(const Vec3& p, double time) {
     best_remaining_ = remaining;
     best_time_ = time;
   } else if (time - best_time_ > kStallTime) {
-    mode_ = Mode::kRetreat;  // stuck on the detour too: the caller yields or waits
-    return p;
+    return std::nullopt;  // stuck on the detour too
   }
   return path_[static_cast<size_t>(next_)];
 }

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "swarmpc/common/types.h"
@@ -89,7 +90,9 @@ class DetourYield {
   bool PlanDetour(const Vec3& p, const Vec3& goal, const std::vector<YieldNeighbor>& neighbors);
   bool StartRetreat(int self, const Vec3& p, const std::vector<YieldNeighbor>& neighbors,
                     double time);
-  Vec3 DetourTarget(const Vec3& p, double time);
+  // The waypoint to head for (mode kNormal once the goal is in sight); nullopt when no progress
+  // was made along the detour for kStallTime.
+  std::optional<Vec3> DetourTarget(const Vec3& p, double time);
   Vec3 RetreatTarget(const Vec3& p);
   // The parked drone's rule 3: true when it starts stepping aside (to aside_).
   bool MakeWay(const Vec3& p, double time, const std::vector<YieldNeighbor>& neighbors);

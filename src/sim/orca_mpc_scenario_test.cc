@@ -197,13 +197,6 @@ class OrcaMpcBuiltinTest : public ::testing::TestWithParam<std::tuple<std::strin
 
 TEST_P(OrcaMpcBuiltinTest, AllArriveWithoutCollision) {
   const auto& [name, noisy] = GetParam();
-#ifdef __SANITIZE_ADDRESS__
-  // Under the sanitizers (about 5× slower) the big missions fly once, with noise: the noise-free
-  // flight runs the same code. The Release suite flies both.
-  if (!noisy && (name == "sphere-swap-32" || name == "circle-swap-16" || name == "window")) {
-    GTEST_SKIP() << "the noisy flight covers this code under the sanitizers";
-  }
-#endif
   const Scenario s = Load(name, noisy);
   ASSERT_EQ(s.controller.type, "orca-mpc");
   ASSERT_TRUE(s.simulation.rotor_dynamics);

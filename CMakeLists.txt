@@ -14,6 +14,12 @@ option(SWARMPC_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(SWARMPC_BUILD_EXAMPLES "Build the examples" ON)
 option(SWARMPC_WERROR "Treat warnings as errors" OFF)
 option(SWARMPC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SWARMPC_PRECOMPILE_HEADERS
+       "Precompile Eigen, GoogleTest and the standard headers most sources include" ON)
+# The sanitizer build of CI turns this off: the library's, DDS and distributed tests run there,
+# the tool's end-to-end tests (subprocesses of the same library code) in the Release suite.
+option(SWARMPC_BUILD_TOOL_TESTS
+       "Build the command-line tool and its end-to-end, report and benchmark-harness tests" ON)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -100,7 +106,7 @@ if(SWARMPC_BUILD_TESTS)
   endforeach()
   # End-to-end tests of the command-line tool (exit codes, outputs).
   file(GLOB cli_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/*_test.cc)
-  if(cli_tests)
+  if(cli_tests AND SWARMPC_BUILD_TOOL_TESTS)
     add_executable(cli_test ${cli_tests})
     target_link_libraries(cli_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json
                           swarmpc_warnings)
@@ -155,7 +161,10 @@ add_library(swarmpc_harness STATIC ${SWARMPC_HARNESS_SOURCES})
 target_link_libraries(swarmpc_harness PUBLIC swarmpc
                       PRIVATE nlohmann_json::nlohmann_json swarmpc_warnings)
 target_link_libraries(swarmpc_cli PRIVATE swarmpc_harness)
-if(SWARMPC_BUILD_TESTS)
+if(NOT SWARMPC_BUILD_TOOL_TESTS)  # built on request only (`--target swarmpc_cli`)
+  set_target_properties(swarmpc_cli swarmpc_harness PROPERTIES EXCLUDE_FROM_ALL ON)
+endif()
+if(SWARMPC_BUILD_TESTS AND SWARMPC_BUILD_TOOL_TESTS)
   file(GLOB SWARMPC_HARNESS_TESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/benchmarks/*_test.cc)
   add_executable(benchmarks_test ${SWARMPC_HARNESS_TESTS})
   target_link_libraries(benchmarks_test PRIVATE swarmpc_harness GTest::gtest_main yaml-cpp
@@ -184,6 +193,50 @@ if(SWARMPC_BUILD_EXAMPLES)
       add_test(NAME example.${name} COMMAND example_${name})
     endif()
   endforeach()
+endif()
+
+# --- precompiled headers ---------------------------------------------------------------------------
+# Eigen/Core, GoogleTest and nlohmann/json take 2-4 s each to parse per source file (measured
+# under the sanitizers); parsed once per target instead, ten library sources compiled 20 %
+# faster (156 s against 195 s, same flags). Only headers whose meaning no source changes with a
+# macro. With ccache, set CCACHE_SLOPPINESS=pch_defines,time_macros to keep its hits. The
+# structured QP solver's sources have their own floating-point flags (above) and keep plain
+# includes.
+if(SWARMPC_PRECOMPILE_HEADERS)
+  set(SWARMPC_PCH_STD <algorithm> <cmath> <cstdint> <functional> <limits> <memory> <optional>
+      <span> <stdexcept> <string> <utility> <vector>)
+  set(SWARMPC_PCH <Eigen/Core> <Eigen/Geometry> ${SWARMPC_PCH_STD})
+  set_source_files_properties(src/qp/riccati_qp_solver.cc src/qp/riccati_flops.cc
+                              PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
+  target_precompile_headers(swarmpc PRIVATE ${SWARMPC_PCH})
+  foreach(target swarmpc_harness swarmpc_distributed)  # other flags (no -fPIC): their own
+    target_precompile_headers(${target} PRIVATE ${SWARMPC_PCH})
+  endforeach()
+  target_precompile_headers(swarmpc_cli PRIVATE ${SWARMPC_PCH} <nlohmann/json.hpp> <CLI/CLI.hpp>)
+  if(SWARMPC_BUILD_TESTS)
+    # The area tests share their flags: one header for all of them.
+    set(first_test "")
+    foreach(area IN LISTS SWARMPC_AREAS)
+      if(NOT TARGET ${area}_test)
+        continue()
+      endif()
+      if(first_test STREQUAL "")
+        set(first_test ${area}_test)
+        target_precompile_headers(${first_test} PRIVATE ${SWARMPC_PCH} <gtest/gtest.h>)
+      else()
+        target_precompile_headers(${area}_test REUSE_FROM ${first_test})
+      endif()
+    endforeach()
+    foreach(target benchmarks_test distributed_test dds_test)
+      if(TARGET ${target})
+        target_precompile_headers(${target} PRIVATE ${SWARMPC_PCH} <gtest/gtest.h>)
+      endif()
+    endforeach()
+    if(TARGET cli_test)  # runs the binary: no Eigen
+      target_precompile_headers(cli_test PRIVATE ${SWARMPC_PCH_STD} <gtest/gtest.h>
+                                <nlohmann/json.hpp>)
+    endif()
+  endif()
 endif()
 
 # --- install and package config -------------------------------------------------------------------------

@@ -43,7 +43,7 @@ target_sources(swarmpc PRIVATE ${SWARMPC_REPORT_ASSETS})
 # passes --min-fps 30). Set it (e.g. -DSWARMPC_REPORT_MIN_FPS=30) to enforce a floor.
 set(SWARMPC_REPORT_MIN_FPS 0 CACHE STRING "Minimum playback fps of the 32-drone report test (0: measure only)")
 
-if(SWARMPC_BUILD_TESTS)
+if(SWARMPC_BUILD_TESTS AND SWARMPC_BUILD_TOOL_TESTS)
   # A synthetic run of many drones (no flight): for the size and frame-rate checks.
   add_executable(report_synthetic_run ${PROJECT_SOURCE_DIR}/tests/report/synthetic_run.cc)
   target_link_libraries(report_synthetic_run PRIVATE swarmpc swarmpc_warnings)

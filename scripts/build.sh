@@ -11,8 +11,12 @@ dir=build
 if [ "${1:-}" = "--sanitize" ]; then
   # -O1 with line tables: compiles much faster than -O2 -g and still runs the suite quickly.
   sanitize=ON; build_type=Debug; dir=build-asan; shift
-  # The Google Benchmark programs are not run under the sanitizers: not built there.
-  extra=(-DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" -DSWARMPC_BUILD_BENCHMARKS=OFF)
+  # Under the sanitizers: the library's tests (unit, closed loop, DDS, distributed). The
+  # Google Benchmark programs, the examples and the command-line tool's end-to-end tests run
+  # in the Release build only: they drive the same library code through subprocesses, and
+  # building them twice was about a fifth of CI.
+  extra=(-DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" -DSWARMPC_BUILD_BENCHMARKS=OFF
+         -DSWARMPC_BUILD_EXAMPLES=OFF -DSWARMPC_BUILD_TOOL_TESTS=OFF)
 fi
 dir=${1:-$dir}
 werror=OFF

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Quick start 2: set everything up, build, and run the whole test suite.
-# Usage: scripts/test.sh [--sanitize]   (--sanitize: the suite under ASan + UBSan, less the long
-#   closed-loop flights listed below)
+# Usage: scripts/test.sh [--sanitize]   (--sanitize: the library's tests under ASan + UBSan,
+#   less the long closed-loop flights listed below; the tool's end-to-end tests run in Release)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
@@ -14,9 +14,9 @@ fi
 scripts/build.sh "$@"
 skip=()
 if [ "$dir" = build-asan ]; then
-  # Under the sanitizers, the long closed-loop flights that only repeat code paths the shorter
-  # flights and the unit tests already run there (the Release suite flies them all), and the
-  # benchmark whose timing a sanitizer makes meaningless: about 5 minutes of CI.
-  skip=(-E "^(Scenarios/OrcaMpcBuiltinTest\\.|OrcaMpcObstacleTest\\.CrossesRandomPillarFields|CentralizedClosedLoopTest\\.(RectangleSwap|HeadOn|TriangleTeams)|BenchCliTest\\.OrcaRiskCasesAreTimedAgainstTheDeterministicOne|CorridorMpcClosedLoopTest\\.CircleSwapOfSixteenArrivesWithClearance)")
+  # Under the sanitizers (the library's tests: scripts/build.sh), less the long closed-loop
+  # flights that only repeat code paths the shorter flights and the unit tests already run
+  # there (the Release suite flies them all): about 5 minutes of CI.
+  skip=(-E "^(Scenarios/OrcaMpcBuiltinTest\\.|OrcaMpcObstacleTest\\.CrossesRandomPillarFields|CentralizedClosedLoopTest\\.(RectangleSwap|HeadOn|TriangleTeams)|CorridorMpcClosedLoopTest\\.CircleSwapOfSixteenArrivesWithClearance)")
 fi
 ctest --test-dir "$dir" --output-on-failure -j "$(nproc)" "${skip[@]}"

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -35,7 +36,8 @@ using nlohmann::json;
 struct BenchMissionsArgs {
   std::vector<std::string> paths;
   std::string controller;
-  std::optional<long long> seed, threads;
+  std::optional<std::uint64_t> seed;
+  std::optional<long long> threads;
   std::vector<std::string> sets;
   std::string json;
   bool quiet = false;
@@ -306,7 +308,8 @@ CommandRunner AddBenchMissionsCommand(CLI::App* bench) {
       ->required();
   cmd->add_option("--controller", args->controller,
                   "Controller type for every mission, overrides controller.type");
-  cmd->add_option("--seed", args->seed, "Random seed for every mission, overrides simulation.seed");
+  cmd->add_option("--seed", args->seed, "Random seed for every mission, overrides simulation.seed")
+      ->check(kSeedText);
   cmd->add_option("--set", args->sets,
                   "Override a scenario key in every mission: key.path=value (repeatable)");
   cmd->add_option("--threads", args->threads,

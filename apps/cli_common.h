@@ -3,9 +3,12 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <charconv>
+#include <cstdint>
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 
 namespace swarmpc::cli {
 
@@ -17,6 +20,20 @@ constexpr int kExitBadInput = 2;
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// For `--seed`: a decimal integer 0 .. 2^64 − 1 exactly. CLI11 alone reads "-1" and
+/// "18446744073709551616" as 2^64 − 1 into a uint64.
+inline const CLI::Validator kSeedText(
+    [](std::string& text) -> std::string {
+      std::uint64_t value = 0;
+      const char* end = text.data() + text.size();
+      const auto [ptr, ec] = std::from_chars(text.data(), end, value);
+      if (text.empty() || ec != std::errc() || ptr != end) {
+        return "'" + text + "' is not an integer in 0..18446744073709551615";
+      }
+      return "";
+    },
+    "UINT64");
 
 /// Runs a parsed subcommand and returns the exit code; may throw UsageError, ScenarioError.
 using CommandRunner = std::function<int()>;

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <climits>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -40,7 +41,7 @@ using distributed::TimeMode;
 struct CommonArgs {
   std::string scenario;
   std::string controller;
-  std::optional<long long> seed;
+  std::optional<std::uint64_t> seed;
   std::vector<std::string> sets;
   std::string mode = "lockstep";
   std::optional<int> domain;
@@ -54,7 +55,7 @@ struct CommonArgs {
     app->add_option("scenario", scenario, "Scenario file or built-in name (see `scenarios`)")
         ->required();
     app->add_option("--controller", controller, "Controller type, overrides controller.type");
-    app->add_option("--seed", seed, "Random seed, overrides simulation.seed");
+    app->add_option("--seed", seed, "Random seed, overrides simulation.seed")->check(kSeedText);
     app->add_option("--set", sets, "Override a scenario key: key.path=value (repeatable)");
     app->add_option("--mode", mode,
                     "lockstep (the simulator waits for every command: deterministic) or "

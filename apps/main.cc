@@ -1,10 +1,12 @@
 // swarmpc: the command-line tool. Exit codes: 0 run completed (whatever its outcome),
-// 1 internal failure, 2 bad input (scenario, options).
+// 1 the run failed (it diverged: a state or command not finite) or an internal failure,
+// 2 bad input (scenario, options).
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -14,8 +16,10 @@
 #include <vector>
 
 #include "cli_common.h"
+#include "output_dir.h"
 #include "scenario_loading.h"
 #include "swarmpc/common/log.h"
+#include "swarmpc/common/text.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/io/run_output.h"
 #include "swarmpc/report/report.h"
@@ -73,6 +77,10 @@ class Progress {
     }
     std::fflush(stderr);
   }
+  /// Ends a bar cut short, so that what follows starts on its own line.
+  void Finish() {
+    if (enabled_ && tty_) std::fprintf(stderr, "\n");
+  }
 
  private:
   bool enabled_, tty_;
@@ -124,17 +132,15 @@ void PrintRunSummary(const RunMetrics& metrics, const std::string& out_dir) {
 namespace {
 
 int RunCommand(const std::string& scenario_arg, std::string out_dir, const std::string& controller,
-               const std::optional<long long>& seed, const std::vector<std::string>& sets,
-               bool quiet) {
+               const std::optional<std::uint64_t>& seed, const std::vector<std::string>& sets,
+               bool quiet, bool force) {
   const swarmpc::Scenario scenario =
       swarmpc::LoadScenario(scenario_arg, CollectOverrides(sets, controller, seed));
-  if (out_dir.empty()) out_dir = "runs/" + scenario.name;
-  std::error_code ec;  // fail before flying, not after
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec || !std::filesystem::is_directory(out_dir)) {
-    throw UsageError("--out " + out_dir + ": cannot create directory" +
-                     (ec ? ": " + ec.message() : ""));
-  }
+  // The default runs/NAME is the tool's own: a new run replaces it whole. A directory the user
+  // names is replaced only with --force. Either way, before flying, not after.
+  const bool default_dir = out_dir.empty();
+  if (default_dir) out_dir = "runs/" + scenario.name;
+  swarmpc::cli::StagedOutput output(out_dir, force || default_dir);
   Progress progress(!quiet);
   swarmpc::RunOptions options;
   options.progress = [&](double t, double total) { progress.Update(t, total); };
@@ -143,11 +149,17 @@ int RunCommand(const std::string& scenario_arg, std::string out_dir, const std::
     result = swarmpc::RunScenario(scenario, options);
   } catch (const std::invalid_argument& e) {  // controller could not be built from the input
     throw UsageError(scenario.source + ": controller: " + e.what());
+  } catch (const swarmpc::RunDiverged& e) {  // nothing of the flight can be trusted: no results
+    progress.Finish();
+    std::fprintf(stderr, "error: %s: %s\n", scenario.source.c_str(), e.what());
+    return kExitInternal;
   }
-  swarmpc::WriteRunOutputs(out_dir, scenario, result);
-  PrintSummary(result.metrics, out_dir);
+  swarmpc::WriteRunOutputs(output.staging(), scenario, result);
   // The report is built from the files just written, exactly as `swarmpc report` does.
-  swarmpc::cli::PrintReportSummary(swarmpc::RegenerateReport(out_dir));
+  const swarmpc::ReportFiles report = swarmpc::RegenerateReport(output.staging());
+  output.Commit();
+  PrintSummary(result.metrics, out_dir);
+  swarmpc::cli::PrintReportSummary(output.Relocated(report));
   return kExitOk;
 }
 
@@ -181,11 +193,14 @@ int main(int argc, char** argv) {
   CLI::App app{"swarmpc: safe navigation of drone swarms with model predictive control"};
   app.set_version_flag("--version", std::string("swarmpc ") + SWARMPC_VERSION);
   app.require_subcommand(1);
+  // Options a subcommand does not know go to the top level: -v anywhere on the line.
+  app.fallthrough();
   bool verbose = false;
   app.add_flag("-v,--verbose", verbose, "Log solver and controller details to stderr");
 
   std::string scenario_arg, out_dir, controller;
-  std::optional<long long> seed, threads;
+  std::optional<std::uint64_t> seed;
+  std::optional<long long> threads;
   std::vector<std::string> sets;
   bool quiet = false;
   CLI::App* run = app.add_subcommand("run", "Fly a scenario in closed loop and write its results");
@@ -193,12 +208,22 @@ int main(int argc, char** argv) {
       ->required();
   run->add_option("--out", out_dir, "Output directory (default runs/<scenario name>)");
   run->add_option("--controller", controller, "Controller type, overrides controller.type");
-  run->add_option("--seed", seed, "Random seed, overrides simulation.seed");
+  run->add_option("--seed", seed, "Random seed, overrides simulation.seed")
+      ->check(swarmpc::cli::kSeedText);
   run->add_option("--set", sets, "Override a scenario key: key.path=value (repeatable)");
   run->add_option("--threads", threads,
                   "Worker threads of per-drone controllers (0: one per core), overrides "
                   "controller.threads; results do not depend on it");
   run->add_flag("-q,--quiet", quiet, "No progress output");
+  std::optional<double> until_arrived;
+  run->add_option("--until-arrived", until_arrived,
+                  "Stop S seconds (default 1) after every drone has arrived and stayed, "
+                  "overrides until_arrived")
+      ->expected(0, 1)
+      ->default_str("1");
+  bool force = false;
+  run->add_flag("--force", force,
+                "Replace an --out directory that is not empty (whole: nothing of it is kept)");
 
   CLI::App* scenarios = app.add_subcommand("scenarios", "List the built-in scenarios");
   std::string validate_file;
@@ -220,6 +245,21 @@ int main(int argc, char** argv) {
     registered.push_back(subs.size() > before ? subs.back() : nullptr);
   }
 
+  // An unknown command by name, with the nearest one, instead of "A subcommand is required".
+  for (int a = 1; a < argc; ++a) {
+    const std::string word = argv[a];
+    if (word.empty() || word.front() == '-') continue;  // the top level's flags
+    std::vector<std::string> names;
+    for (const CLI::App* sub : app.get_subcommands({})) names.push_back(sub->get_name());
+    if (std::find(names.begin(), names.end(), word) != names.end()) break;
+    const std::string nearest = swarmpc::NearestName(word, names, 3);
+    std::string hint, list;
+    if (!nearest.empty()) hint.append("; did you mean '").append(nearest).append("'?");
+    for (const std::string& n : names) list.append(list.empty() ? "" : ", ").append(n);
+    std::fprintf(stderr, "error: unknown command '%s'%s (commands: %s; see swarmpc --help)\n",
+                 word.c_str(), hint.c_str(), list.c_str());
+    return kExitBadInput;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -238,7 +278,8 @@ int main(int argc, char** argv) {
   try {
     if (*run) {
       if (threads) sets.push_back(swarmpc::cli::ThreadsOverride(*threads));
-      return RunCommand(scenario_arg, out_dir, controller, seed, sets, quiet);
+      if (until_arrived) sets.push_back(swarmpc::cli::UntilArrivedOverride(*until_arrived));
+      return RunCommand(scenario_arg, out_dir, controller, seed, sets, quiet, force);
     }
     if (*scenarios) return ScenariosCommand();
     if (*validate) return ValidateCommand(validate_file, validate_sets);
@@ -251,6 +292,9 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return kExitBadInput;
+  } catch (const swarmpc::RunDiverged& e) {  // a flight of the distributed mode
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return kExitInternal;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "internal error: %s\n", e.what());
     return kExitInternal;

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +19,7 @@
 #include <vector>
 
 #include "cli_common.h"
+#include "output_dir.h"
 #include "scenario_loading.h"
 #include "swarmpc/control/controller.h"
 #include "swarmpc/risk/risk_measures.h"
@@ -36,11 +38,12 @@ struct MonteCarloArgs {
   long long trials = 0;
   std::string out_dir;
   std::string controller;
-  std::optional<long long> seed;
+  std::optional<std::uint64_t> seed;
   std::vector<std::string> sets;
   long long threads = 0;
   std::vector<std::string> risk;
   bool quiet = false;
+  bool force = false;
 };
 
 /// One study of the command: the scenario with one risk type, and where its files go.
@@ -101,9 +104,11 @@ json SummaryJson(const Study& study, const std::string& scenario_arg) {
   j["failed_trials"] = s.failed_trials;
   j["collision_trials"] = s.collision_trials;
   j["collisions"] = s.collisions;
-  j["collision_probability"] = s.collision_probability;
-  j["ci95_low"] = s.ci95_low;
-  j["ci95_high"] = s.ci95_high;
+  // No completed trial, no estimate: never a probability of 0 from trials that all failed.
+  const bool estimated = s.completed_trials > 0;
+  j["collision_probability"] = NumberOrNull(estimated, s.collision_probability);
+  j["ci95_low"] = NumberOrNull(estimated, s.ci95_low);
+  j["ci95_high"] = NumberOrNull(estimated, s.ci95_high);
   j["ci_method"] = "wilson";
   j["all_reached_trials"] = s.all_reached_trials;
   const bool has_makespan = s.makespan_s.count > 0;
@@ -219,7 +224,7 @@ void PrintStudy(const Study& study, const std::string& results) {
   row("trials with collisions", buf);
   std::snprintf(buf, sizeof buf, "%.3f [95%% CI %.3f, %.3f] (Wilson)", s.collision_probability,
                 s.ci95_low, s.ci95_high);
-  row("P(collision)", buf);
+  row("P(collision)", s.completed_trials > 0 ? buf : "n/a (no trial completed)");
   std::snprintf(buf, sizeof buf, "%d / %d", s.all_reached_trials, s.completed_trials);
   row("all reached", buf);
   const bool has_makespan = s.makespan_s.count > 0;
@@ -384,17 +389,21 @@ int RunMonteCarloCommand(const MonteCarloArgs& args) {
   }
   const fs::path out =
       args.out_dir.empty() ? fs::path("runs/montecarlo-" + scenario.name) : fs::path(args.out_dir);
+  // Written whole or not at all, as `run` does: the default directory is replaced by the next
+  // study of the scenario, a named one only with --force.
+  StagedOutput output(out.string(), args.force || args.out_dir.empty());
+  const fs::path work = output.staging();
 
   std::vector<Study> studies;
   if (risk_given) {
     for (const std::string& r : risks) {
-      Study study{r, scenario, out / r, {}};
+      Study study{r, scenario, work / r, {}};
       study.scenario.controller.risk.type = *ParseRiskType(r);
       studies.push_back(std::move(study));
     }
   } else {
     studies.push_back(
-        {std::string(RiskTypeName(scenario.controller.risk.type)), scenario, out, {}});
+        {std::string(RiskTypeName(scenario.controller.risk.type)), scenario, work, {}});
   }
   // Fail before flying: the controller must build (bad options are bad input, exit 2) and the
   // directories must exist.
@@ -423,16 +432,6 @@ int RunMonteCarloCommand(const MonteCarloArgs& args) {
       progress.Update(offset, done, label);
     };
     study.result = RunMonteCarlo(study.scenario, options);
-    if (study.result.summary.failed_trials > 0) {  // a bug: say so, keep the other trials
-      for (const TrialOutcome& t : study.result.trials) {
-        if (!t.failed) continue;
-        std::fprintf(stderr, "warning: %d trial%s failed (trial %d, seed %llu: %s)\n",
-                     study.result.summary.failed_trials,
-                     study.result.summary.failed_trials == 1 ? "" : "s", t.trial,
-                     static_cast<unsigned long long>(t.seed), t.error.c_str());
-        break;
-      }
-    }
     if (i == 0 && AllTrialsAlike(study.result)) {
       std::fprintf(stderr,
                    "note: all %d trials measured the same: no random process of %s changed "
@@ -463,8 +462,9 @@ int RunMonteCarloCommand(const MonteCarloArgs& args) {
     for (const TrialOutcome& t : studies.front().result.trials) seeds.push_back(t.seed);
     comparison["seeds"] = seeds;
     comparison["risks"] = rows;
-    WriteFile(out / "comparison.json", comparison.dump(2) + "\n");
+    WriteFile(work / "comparison.json", comparison.dump(2) + "\n");
   }
+  output.Commit();
 
   if (!args.quiet) {
     if (risk_given) {
@@ -477,6 +477,18 @@ int RunMonteCarloCommand(const MonteCarloArgs& args) {
       if (hint.empty()) continue;
       const std::string which = risk_given ? " (" + study.risk + ")" : "";
       std::printf("re-fly a collision%s: %s\n", which.c_str(), hint.c_str());
+    }
+  }
+  // A failed trial (a diverged plant, a broken controller) leaves the study incomplete: the
+  // files are written, and the exit code says so.
+  for (const Study& study : studies) {
+    for (const TrialOutcome& t : study.result.trials) {
+      if (!t.failed) continue;
+      std::fprintf(stderr, "error: %d of %d trials failed%s; the first: trial %d, seed %llu: %s\n",
+                   study.result.summary.failed_trials, study.result.summary.trials,
+                   risk_given ? (" (" + study.risk + ")").c_str() : "", t.trial,
+                   static_cast<unsigned long long>(t.seed), t.error.c_str());
+      return kExitInternal;
     }
   }
   return kExitOk;
@@ -496,7 +508,8 @@ const bool kRegistered = RegisterCommand(30, [](CLI::App& app) -> CommandRunner 
   cmd->add_option("--controller", args->controller, "Controller type, overrides controller.type");
   cmd->add_option("--seed", args->seed,
                   "Base seed, overrides simulation.seed: trial k flies with seed "
-                  "DeriveSeed(base, k)");
+                  "DeriveSeed(base, k)")
+      ->check(kSeedText);
   cmd->add_option("--set", args->sets, "Override a scenario key: key.path=value (repeatable)");
   cmd->add_option("--threads", args->threads,
                   "Trials run at once, 0..1024 (0: one per core); each trial flies its "
@@ -507,6 +520,8 @@ const bool kRegistered = RegisterCommand(30, [](CLI::App& app) -> CommandRunner 
                   "chance, cvar, dr-cvar (sets controller.risk.type)")
       ->delimiter(',');
   cmd->add_flag("-q,--quiet", args->quiet, "No progress and no summary (files only)");
+  cmd->add_flag("--force", args->force,
+                "Replace an --out directory that is not empty (whole: nothing of it is kept)");
   return [args]() -> int { return RunMonteCarloCommand(*args); };
 });
 

@@ -2,6 +2,7 @@
 // `--controller` and `--seed` overrides shared by `run`, `montecarlo` and `validate`.
 #pragma once
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -12,13 +13,16 @@ namespace swarmpc::cli {
 
 /// The overrides of `--set key.path=value` (each, in order), then `--controller TYPE` (when not
 /// empty) and `--seed N` (when given), to apply with `LoadScenario`. Throws ScenarioError for a
-/// malformed `--set`, UsageError for an unknown controller type or a negative seed.
+/// malformed `--set`, UsageError for an unknown controller type.
 std::vector<ScenarioOverride> CollectOverrides(const std::vector<std::string>& sets,
                                                const std::string& controller,
-                                               const std::optional<long long>& seed);
+                                               const std::optional<std::uint64_t>& seed);
 
 /// The `--set` text of `--threads N` (worker threads of the per-drone controllers, 0: one per
 /// core): "controller.threads=N". Throws UsageError unless N is in 0..1024.
 std::string ThreadsOverride(long long threads);
+
+/// The `--set` text of `--until-arrived S`: "until_arrived=S". Throws UsageError unless S ≥ 0.
+std::string UntilArrivedOverride(double seconds);
 
 }  // namespace swarmpc::cli

@@ -51,7 +51,7 @@ if(SWARMPC_BUILD_TESTS AND SWARMPC_BUILD_TOOL_TESTS)
   set(report_artifacts ${PROJECT_BINARY_DIR}/test-artifacts/report)
   # Fixtures: a real (short) flight, and the synthetic 32-drone 60 s run.
   add_test(NAME report.fixture.flight
-           COMMAND $<TARGET_FILE:swarmpc_cli> run hexagon-expand --quiet --set duration=4
+           COMMAND $<TARGET_FILE:swarmpc_cli> run hexagon-expand --quiet --force --set duration=4
                    --out ${report_artifacts}/hexagon-expand)
   set_tests_properties(report.fixture.flight PROPERTIES FIXTURES_SETUP report_flight
                        TIMEOUT 300)

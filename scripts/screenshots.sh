@@ -25,7 +25,7 @@ for entry in "${scenarios[@]}"; do
   if [ "$entry" != "$name" ]; then args=(--controller "${entry#*:}"); fi
   out="runs/screenshots/$name"
   echo "screenshots: flying $name ${args[*]}"
-  "$swarmpc" run "$name" --quiet --out "$out" "${args[@]}" > /dev/null
+  "$swarmpc" run "$name" --quiet --force --out "$out" "${args[@]}" > /dev/null
   node web/tools/screenshot.mjs "$out/report.html" "docs/img/$name-report.png" --at 0.25
   cp "$out/figures/trajectories_3d.png" "docs/img/$name-trajectories.png"
 done

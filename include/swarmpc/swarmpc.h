@@ -9,6 +9,7 @@
 #include "swarmpc/common/finite_difference.h"
 #include "swarmpc/common/log.h"
 #include "swarmpc/common/random.h"
+#include "swarmpc/common/text.h"
 #include "swarmpc/common/thread_pool.h"
 #include "swarmpc/common/timing.h"
 #include "swarmpc/common/types.h"

@@ -385,7 +385,12 @@ SimResult RunSim(const Scenario& scenario, const NodeOptions& options,
   ro.before_control = [&](long tick, double time, const std::vector<PerceivedMotion>& truth) {
     remote->PublishObstacles(tick, time, truth);
   };
-  result.run = RunScenario(scenario, ro);
+  try {
+    result.run = RunScenario(scenario, ro);
+  } catch (...) {  // a run that diverged: the agents still hear that it is over
+    remote->Finish();
+    throw;
+  }
   remote->Finish();
   result.stats.wall_time_s = std::chrono::duration<double>(WallClock::now() - start).count();
   return result;

@@ -106,6 +106,21 @@ bool VehicleParams::IsValid(std::string* error) const {
   return true;
 }
 
+Vec3 VehicleParams::max_angular_acceleration() const {
+  const double high = force_constant * max_rotor_speed * max_rotor_speed;
+  const double low = force_constant * min_rotor_speed * min_rotor_speed;
+  // Torque about x from rotor i: y_i F_i; about y: −x_i F_i; about z: −direction_i c F_i.
+  Vec3 plus = Vec3::Zero(), minus = Vec3::Zero();
+  for (const Rotor& r : rotors) {
+    const Vec3 arm(r.position.y(), -r.position.x(), -r.direction * moment_constant);
+    for (int a = 0; a < 3; ++a) {
+      plus[a] += arm[a] * (arm[a] > 0 ? high : low);
+      minus[a] += arm[a] * (arm[a] < 0 ? high : low);
+    }
+  }
+  return plus.cwiseMax(-minus).cwiseQuotient(inertia);
+}
+
 std::vector<Rotor> RotorRing(int count, double arm_length, double first_angle_rad,
                              int first_direction) {
   std::vector<Rotor> rotors;

@@ -7,13 +7,16 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <iterator>
 #include <optional>
 #include <sstream>
 #include <string_view>
+#include <system_error>
 #include <utility>
 
 #include "scenario_sections.h"
@@ -26,6 +29,12 @@ namespace {
 constexpr int kFormatVersion = 1;
 /// dt must be an integer multiple of the physics step 1/rate within this tolerance [s].
 constexpr double kDtMultipleTolerance = 1e-9;
+/// Limits of one run (docs/scenario-format.md "Limits").
+constexpr double kMaxControlTicks = 1e7;
+constexpr double kMaxPhysicsStepsPerTick = 1e6;
+constexpr double kMinMass = 1e-3, kMaxMass = 1e4;        // [kg]
+constexpr double kMinInertia = 1e-9, kMaxInertia = 1e4;  // [kg m^2]
+constexpr double kMinStepsPerRadian = 2.0;
 
 // --- document ------------------------------------------------------------------------------------
 
@@ -46,6 +55,99 @@ void CheckControlPeriod(const Context& ctx, const ControllerSpec& controller,
   ctx.Fail(root, "controller.dt", message);
 }
 
+/// The node at `path` below `root` (mappings only), or null.
+const YAML::Node* FindPath(const YAML::Node& root, std::initializer_list<const char*> path,
+                           YAML::Node* storage) {
+  YAML::Node node = root;
+  for (const char* key : path) {
+    if (!node.IsMap()) return nullptr;
+    const YAML::Node& as_const = node;
+    const YAML::Node next = as_const[key];
+    if (!next.IsDefined()) return nullptr;
+    node.reset(next);
+  }
+  *storage = node;
+  return storage;
+}
+
+/// Reported at the first of `candidates` the document has (a key, else its section), else at
+/// the top of the document.
+[[noreturn]] void FailAtFirst(
+    const Context& ctx, const YAML::Node& root, const std::string& key, const std::string& message,
+    std::initializer_list<std::initializer_list<const char*>> candidates) {
+  for (const auto& path : candidates) {
+    YAML::Node storage;
+    if (const YAML::Node* node = FindPath(root, path, &storage)) ctx.Fail(*node, key, message);
+  }
+  ctx.FailAtLine(0, key, message);
+}
+
+/// What the simulator and the runner need to fly the document at all: a tick count that fits,
+/// a rotor lag and a body the physics step resolves (else the plant's state turns to NaN).
+void CheckRunLength(const Context& ctx, const Scenario& s, const YAML::Node& root) {
+  const double dt = s.controller.dt;
+  if (!(s.duration >= dt * (1.0 - 1e-9))) {
+    FailAtFirst(ctx, root, "duration",
+                "duration = " + Num(s.duration) +
+                    " s is shorter than one control period (dt = " + Num(dt) + " s)",
+                {{"duration"}});
+  }
+  if (!(s.duration / dt <= kMaxControlTicks)) {
+    FailAtFirst(ctx, root, "duration",
+                "duration / dt = " + Num(s.duration / dt) + " control ticks; at most " +
+                    Num(kMaxControlTicks) + " are flown in one run",
+                {{"duration"}});
+  }
+  if (!(dt * s.simulation.rate <= kMaxPhysicsStepsPerTick)) {
+    FailAtFirst(ctx, root, "controller.dt",
+                "dt * rate = " + Num(dt * s.simulation.rate) +
+                    " physics steps per control period; at most " + Num(kMaxPhysicsStepsPerTick),
+                {{"controller", "dt"}, {"simulation", "rate"}});
+  }
+}
+
+void CheckPlantResolution(const Context& ctx, const Scenario& s, const YAML::Node& root) {
+  const VehicleParams& v = s.vehicle;
+  const double h = 1.0 / s.simulation.rate;
+  if (!(v.mass >= kMinMass && v.mass <= kMaxMass)) {
+    FailAtFirst(ctx, root, "vehicle.mass",
+                "mass = " + Num(v.mass) + " kg is outside " + Num(kMinMass) + " .. " +
+                    Num(kMaxMass) + " kg",
+                {{"vehicle", "mass"}, {"vehicle"}});
+  }
+  for (int a = 0; a < 3; ++a) {
+    if (!(v.inertia[a] >= kMinInertia && v.inertia[a] <= kMaxInertia)) {
+      FailAtFirst(ctx, root, "vehicle.inertia",
+                  "inertia " + VecStr(v.inertia) + " kg m^2: each moment must be within " +
+                      Num(kMinInertia) + " .. " + Num(kMaxInertia) + " kg m^2",
+                  {{"vehicle", "inertia"}, {"vehicle"}});
+    }
+  }
+  // The explicit RK4 step of the rotor lag is stable up to h / tau = 2.8 and accurate below
+  // about 1: ask for one physics step per time constant.
+  if (s.simulation.rotor_dynamics && v.motor_time_constant > 0.0 && v.motor_time_constant < h) {
+    FailAtFirst(ctx, root, "vehicle.motor_time_constant",
+                "motor_time_constant = " + Num(v.motor_time_constant) +
+                    " s is shorter than the physics step 1/rate = " + Num(h) +
+                    " s, whose rotor lag would diverge: raise simulation.rate to at least " +
+                    Num(std::ceil(1.0 / v.motor_time_constant)) +
+                    " Hz, or set motor_time_constant: 0 for rotors that follow their commands "
+                    "at once",
+                {{"vehicle", "motor_time_constant"}, {"simulation", "rate"}, {"vehicle"}});
+  }
+  // At full torque the body turns by 1 rad in sqrt(2 / alpha); fewer than kMinStepsPerRadian
+  // physics steps for that and the attitude is not resolved (a tiny inertia: NaN at once).
+  const Vec3 alpha = v.max_angular_acceleration();
+  const double fastest = std::sqrt(2.0 / alpha.maxCoeff());
+  if (!(fastest >= kMinStepsPerRadian * h)) {
+    FailAtFirst(ctx, root, "vehicle.inertia",
+                "at full torque the body turns 1 rad in " + Num(fastest) + " s, less than " +
+                    Num(kMinStepsPerRadian) + " physics steps of 1/rate = " + Num(h) +
+                    " s: raise the inertia " + VecStr(v.inertia) + " kg m^2 or simulation.rate",
+                {{"vehicle", "inertia"}, {"simulation", "rate"}, {"vehicle"}});
+  }
+}
+
 Scenario BuildScenario(const Context& ctx, const YAML::Node& root) {
   if (!root.IsDefined() || root.IsNull()) {
     ctx.FailAtLine(0, "", "the document is empty; a scenario needs at least version, name, agents");
@@ -61,8 +163,8 @@ Scenario BuildScenario(const Context& ctx, const YAML::Node& root) {
                  "; this swarmpc reads version " + std::to_string(kFormatVersion));
   }
   scenario.version = kFormatVersion;
-  top.Allow({"version", "name", "description", "duration", "goal_tolerance", "vehicle", "world",
-             "agents", "controller", "simulation"});
+  top.Allow({"version", "name", "description", "duration", "until_arrived", "goal_tolerance",
+             "vehicle", "world", "agents", "controller", "simulation"});
   scenario.name = ctx.Name(top.Get("name"), "name");
   if (const YAML::Node* description = top.Find("description")) {
     scenario.description = ctx.String(*description, "description");
@@ -75,6 +177,11 @@ Scenario BuildScenario(const Context& ctx, const YAML::Node& root) {
     }
   }
   top.Read("duration", &scenario.duration, Range::kPositive);
+  if (top.Has("until_arrived")) {
+    double seconds = 0.0;
+    top.Read("until_arrived", &seconds, Range::kNonNegative);
+    scenario.until_arrived_s = seconds;
+  }
   top.Read("goal_tolerance", &scenario.goal_tolerance, Range::kPositive);
   scenario.vehicle =
       top.Has("vehicle") ? ParseVehicle(ctx, top.Get("vehicle"), "vehicle") : FireflyParams();
@@ -94,6 +201,8 @@ Scenario BuildScenario(const Context& ctx, const YAML::Node& root) {
   CheckControlPeriod(ctx, scenario.controller, scenario.simulation,
                      controller_map ? &*controller_map : nullptr, sim_map ? &*sim_map : nullptr,
                      root);
+  CheckRunLength(ctx, scenario, root);
+  CheckPlantResolution(ctx, scenario, root);
 
   const std::vector<AgentEntry> agents = ParseAgents(ctx, top.Get("agents"));
   CheckAgents(ctx, agents, scenario.world, scenario.vehicle.body_radius);
@@ -168,11 +277,10 @@ AppliedOverride ApplyOverride(YAML::Node* root, const ScenarioOverride& o) {
                                           (path.empty() ? "the document" : path) + " is a list)");
       }
       std::size_t index = 0;
-      std::from_chars(segment.data(), segment.data() + segment.size(), index);
-      if (index >= current.size()) {
-        fail(ItemKey(path, index), "index " + std::to_string(index) +
-                                       " is past the end of the list (" +
-                                       std::to_string(current.size()) + " items)");
+      const auto parsed = std::from_chars(segment.data(), segment.data() + segment.size(), index);
+      if (parsed.ec != std::errc() || index >= current.size()) {  // also past size_t's range
+        fail(path + "[" + segment + "]", "index " + segment + " is past the end of the list (" +
+                                             std::to_string(current.size()) + " items)");
       }
       path = ItemKey(path, index);
       if (last) {

@@ -735,6 +735,9 @@ TEST(ScenarioOverrideTest, BadOverridesNameSet) {
       {"agents.0.goal=[1, x, 3]", "agents[0].goal[1]", "expected a number"},
       {"name.x=1", "name", "cannot set 'x'"},
       {"agents.first.goal=[1, 1, 1]", "agents.first", "not a list index"},
+      // 2^64 + 1: wrapped, it would hit drone 1 (from_chars saturating: drone 0).
+      {"agents.18446744073709551617.goal=[1, 1, 1]", "agents[18446744073709551617]",
+       "index 18446744073709551617 is past the end of the list (1 items)"},
   };
   ExpectSetErrors(kMinimal, errors);
   // An error about a node that contains an overridden key keeps the file and line.

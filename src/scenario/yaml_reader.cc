@@ -46,22 +46,6 @@ int LineOf(const YAML::Mark& mark) { return mark.line >= 0 ? mark.line + 1 : 0; 
 
 int LineOf(const YAML::Node& node) { return node.IsDefined() ? LineOf(node.Mark()) : 0; }
 
-/// Levenshtein distance, for "did you mean" hints on unknown keys.
-int EditDistance(std::string_view a, std::string_view b) {
-  std::vector<int> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = static_cast<int>(j);
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    int diagonal = row[0];
-    row[0] = static_cast<int>(i);
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const int up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
-
 bool IsQuoted(const YAML::Node& node) {
   return node.Tag() == "!" || node.Tag() == "tag:yaml.org,2002:str";
 }
@@ -117,7 +101,10 @@ bool IsSameOrUnder(const std::string& key, const std::string& prefix) {
 }
 
 bool IsValidName(const std::string& name) {
-  return !name.empty() && std::all_of(name.begin(), name.end(), [](char c) {
+  // Names become file and directory names (runs/NAME, agents/NAME.log): never "." or "..",
+  // which would write outside runs/, nor hidden.
+  if (name.empty() || name.front() == '.') return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
     return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
            c == '-' || c == '.';
   });

@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "swarmpc/common/text.h"
 #include "swarmpc/common/types.h"
 #include "swarmpc/scenario/scenario_parser.h"
 
@@ -40,8 +41,6 @@ std::string Join(const std::vector<std::string>& items);
 /// 1-based line of a mark or node; 0 when unknown.
 int LineOf(const YAML::Mark& mark);
 int LineOf(const YAML::Node& node);
-/// Levenshtein distance, for "did you mean" hints on unknown keys.
-int EditDistance(std::string_view a, std::string_view b);
 /// Whether a scalar was written in quotes.
 bool IsQuoted(const YAML::Node& node);
 /// How a node is named in error messages ("a list", "the string \"x\"").
@@ -53,6 +52,7 @@ std::optional<double> ParseNumber(std::string_view text);
 /// Whether `key` is `prefix` or lies under it ("a.b" under "a", "a[0]" under "a").
 bool IsSameOrUnder(const std::string& key, const std::string& prefix);
 /// Letters, digits, '_', '-', '.'; not empty.
+/// Letters, digits, '_', '-' and '.', not starting with '.'.
 bool IsValidName(const std::string& name);
 
 enum class Range { kAny, kPositive, kNonNegative };
@@ -161,7 +161,9 @@ class Context {
   std::string Name(const YAML::Node& node, const std::string& key) const {
     std::string name = String(node, key);
     if (!IsValidName(name)) {
-      Fail(node, key, "invalid name \"" + name + "\": use letters, digits, '_', '-' and '.' only");
+      Fail(node, key,
+           "invalid name \"" + name +
+               "\": use letters, digits, '_', '-' and '.' only, not starting with '.'");
     }
     return name;
   }

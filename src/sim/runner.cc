@@ -3,7 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <optional>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "swarmpc/scenario/controller_factory.h"
 #include "swarmpc/scenario/controller_options.h"
@@ -33,6 +37,27 @@ SampleStats SampleStats::Of(std::vector<double> values) {
   return s;
 }
 
+namespace {
+
+std::string DivergedMessage(double time, const std::string& agent_name, const std::string& what) {
+  char head[96];
+  std::snprintf(head, sizeof(head), "diverged at t = %.3f s (drone ", time);
+  return head + agent_name + "): " + what;
+}
+
+/// Every drone has been within tolerance of its goal for at least `stay` [s] at `now`. O(n).
+bool AllStayed(const std::vector<std::optional<double>>& entered, double now, double stay) {
+  return std::all_of(entered.begin(), entered.end(), [&](const std::optional<double>& since) {
+    return since && now - *since >= stay - 1e-9;
+  });
+}
+
+}  // namespace
+
+RunDiverged::RunDiverged(double time, int agent, const std::string& agent_name,
+                         const std::string& what)
+    : std::runtime_error(DivergedMessage(time, agent_name, what)), time_(time), agent_(agent) {}
+
 RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   using Clock = std::chrono::steady_clock;
   const auto wall_start = Clock::now();
@@ -42,9 +67,19 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
   if (!controller) throw std::invalid_argument("RunScenario: no controller was built");
   Simulator sim(scenario);
   const int n = sim.num_agents();
-  const int steps_per_tick =
-      std::max(1, static_cast<int>(std::lround(scenario.controller.dt * scenario.simulation.rate)));
-  const int ticks = static_cast<int>(std::ceil(scenario.duration / scenario.controller.dt - 1e-9));
+  // The parser keeps both within int (CheckRunLength); a hand-built scenario is checked here.
+  const double steps = std::round(scenario.controller.dt * scenario.simulation.rate);
+  const double tick_count = std::ceil(scenario.duration / scenario.controller.dt - 1e-9);
+  if (!(steps >= 1 && steps <= 1e6 && tick_count >= 1 && tick_count <= 1e7)) {
+    throw std::invalid_argument("RunScenario: duration, dt and rate give " +
+                                std::to_string(tick_count) + " ticks of " + std::to_string(steps) +
+                                " physics steps (1 .. 1e7 ticks of 1 .. 1e6 steps)");
+  }
+  const int steps_per_tick = static_cast<int>(steps);
+  const int ticks = static_cast<int>(tick_count);
+  const auto diverged = [&](int i, const std::string& what) {
+    return RunDiverged(sim.time(), i, scenario.agents[static_cast<size_t>(i)].name, what);
+  };
 
   RunResult result;
   RunMetrics& m = result.metrics;
@@ -78,6 +113,8 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     observation.time = sim.time();
     for (int i = 0; i < n; ++i) {
       observation.agents[i].state = sim.Measure(i);
+      if (!observation.agents[i].state.allFinite())
+        throw diverged(i, "its measured state is not finite");
       broadcast[static_cast<size_t>(i)] = {Position(observation.agents[i].state),
                                            Velocity(observation.agents[i].state)};
     }
@@ -102,11 +139,9 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     const int failures_before = m.solver_failures - stats.solver_failures;
 
     for (int i = 0; i < n; ++i) {
-      Input wrench = commands[i].wrench;
-      if (!wrench.allFinite()) {  // never fly a NaN: brake at hover thrust instead
-        wrench = Input(scenario.vehicle.hover_thrust(), 0, 0, 0);
-        ++m.solver_failures;
-      }
+      const Input& wrench = commands[i].wrench;
+      // Controllers fall back to finite commands themselves: a NaN here is a broken controller.
+      if (!wrench.allFinite()) throw diverged(i, "its controller's command is not finite");
       sim.SetCommand(i, wrench);
       if (options.record_trajectory) {
         TrajectorySample sample;
@@ -133,10 +168,23 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     // Advance one control period, tracking arrivals at physics resolution.
     for (int s = 0; s < steps_per_tick; ++s) {
       sim.Advance(1);
+      // O(n) per physics step, beside the O(n) plant steps.
+      for (int i = 0; i < n; ++i) {
+        if (!sim.TrueState(i).allFinite()) {
+          throw diverged(i,
+                         "its simulated state is not finite (the physics step does not "
+                         "resolve the vehicle: check motor_time_constant, inertia and "
+                         "simulation.rate)");
+        }
+      }
       update_arrivals();
     }
     ++m.controller_ticks;
     if (options.progress) options.progress(sim.time(), scenario.duration);
+    if (scenario.until_arrived_s && AllStayed(entered, sim.time(), *scenario.until_arrived_s)) {
+      if (options.progress) options.progress(sim.time(), sim.time());  // done: 100 %
+      break;
+    }
   }
 
   m.sim_time_s = sim.time();

@@ -2,10 +2,130 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+
 #include "swarmpc/scenario/builtin_scenarios.h"
+#include "swarmpc/sim/monte_carlo.h"
 
 namespace swarmpc {
 namespace {
+
+/// hexagon-swap with a rotor lag the 1 kHz physics step cannot integrate (RK4 is stable up to
+/// h / tau = 2.8; here 10), set past the parser, which refuses it: the plant turns to NaN.
+Scenario DivergingSwap() {
+  Scenario s = LoadScenario("hexagon-swap");
+  s.duration = 3.0;
+  s.vehicle.motor_time_constant = 1e-4;
+  return s;
+}
+
+/// Commands hover thrust, then NaN from `bad_tick` on, for drone `bad_agent`.
+class BrokenController final : public SwarmController {
+ public:
+  BrokenController(double hover, int bad_tick, int bad_agent)
+      : hover_(hover), bad_tick_(bad_tick), bad_agent_(bad_agent) {}
+  std::string name() const override { return "broken"; }
+  void Compute(const SwarmObservation& observation, std::vector<AgentCommand>* commands,
+               ControlStepStats*) override {
+    commands->assign(observation.agents.size(), AgentCommand{});
+    for (AgentCommand& c : *commands) c.wrench = Input(hover_, 0, 0, 0);
+    if (tick_++ >= bad_tick_) {
+      (*commands)[static_cast<size_t>(bad_agent_)].wrench[1] =
+          std::numeric_limits<double>::quiet_NaN();
+    }
+  }
+
+ private:
+  double hover_;
+  int bad_tick_, bad_agent_, tick_ = 0;
+};
+
+TEST(RunDivergedTest, ANonFinitePlantStopsTheRunAtOnceNamingTimeAndDrone) {
+  // This flew the whole 3 s and reported "collisions 0" with the starting clearance.
+  try {
+    RunScenario(DivergingSwap());
+    FAIL() << "no RunDiverged";
+  } catch (const RunDiverged& e) {
+    EXPECT_LE(e.time(), 0.1);  // within the first control period
+    const Scenario s = DivergingSwap();
+    ASSERT_GE(e.agent(), 0);
+    ASSERT_LT(e.agent(), static_cast<int>(s.agents.size()));
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("diverged at t = ", 0), 0u) << what;
+    EXPECT_NE(what.find("(drone " + s.agents[static_cast<size_t>(e.agent())].name + ")"),
+              std::string::npos)
+        << what;
+    EXPECT_NE(what.find("simulated state is not finite"), std::string::npos) << what;
+  }
+}
+
+TEST(RunDivergedTest, ANonFiniteCommandStopsTheRunInsteadOfBeingFlownOrHidden) {
+  Scenario s = LoadScenario("hexagon-swap");
+  s.duration = 2.0;
+  RunOptions options;
+  options.make_controller = [&](const Scenario& sc) {
+    return std::make_unique<BrokenController>(sc.vehicle.hover_thrust(), 5, 3);
+  };
+  try {
+    RunScenario(s, options);
+    FAIL() << "no RunDiverged";
+  } catch (const RunDiverged& e) {
+    EXPECT_NEAR(e.time(), 0.5, 1e-9);  // tick 5, before the command is applied
+    EXPECT_EQ(e.agent(), 3);
+    EXPECT_NE(std::string(e.what()).find("command is not finite"), std::string::npos) << e.what();
+  }
+  // Finite commands throughout: no false alarm.
+  options.make_controller = [&](const Scenario& sc) {
+    return std::make_unique<BrokenController>(sc.vehicle.hover_thrust(), 1 << 30, 0);
+  };
+  EXPECT_NO_THROW(RunScenario(s, options));
+}
+
+TEST(RunDivergedTest, MonteCarloCountsADivergedTrialAsFailedNeverAsSafe) {
+  MonteCarloOptions options;
+  options.trials = 3;
+  options.threads = 1;
+  const MonteCarloResult r = RunMonteCarlo(DivergingSwap(), options);
+  EXPECT_EQ(r.summary.failed_trials, 3);
+  EXPECT_EQ(r.summary.completed_trials, 0);
+  EXPECT_EQ(r.summary.collision_trials, 0);
+  for (const TrialOutcome& t : r.trials) {
+    EXPECT_TRUE(t.failed);
+    EXPECT_NE(t.error.find("diverged at t = "), std::string::npos) << t.error;
+  }
+}
+
+TEST(RunScenarioTest, UntilArrivedStopsOnceEveryDroneHasStayedThatLong) {
+  // hexagon-swap was done at about 8 s and flew its whole 30 s.
+  Scenario s = LoadScenario("hexagon-swap");
+  s.until_arrived_s = 1.0;
+  const RunResult r = RunScenario(s);
+  const RunMetrics& m = r.metrics;
+  ASSERT_TRUE(m.all_reached);
+  ASSERT_TRUE(m.makespan_s.has_value());
+  // The last drone arrived at the makespan; the run ends at the first tick 1 s after it (the
+  // others arrived earlier and stayed: a drone that left tolerance would restart its stay).
+  EXPECT_GE(m.sim_time_s, *m.makespan_s + 1.0 - 1e-9);
+  EXPECT_LE(m.sim_time_s, *m.makespan_s + 1.0 + s.controller.dt + 1e-9);
+  EXPECT_LT(m.sim_time_s, s.duration);
+  EXPECT_EQ(m.controller_ticks, static_cast<int>(std::lround(m.sim_time_s / s.controller.dt)));
+  // Without it, the same flight to the end: the same arrivals.
+  s.until_arrived_s.reset();
+  const RunResult full = RunScenario(s);
+  EXPECT_DOUBLE_EQ(full.metrics.sim_time_s, s.duration);
+  EXPECT_EQ(full.metrics.makespan_s, m.makespan_s);
+}
+
+TEST(RunScenarioTest, TickCountsOutsideTheLimitsAreRefusedNotOverflowed) {
+  Scenario s = LoadScenario("single-hover");
+  s.duration = 1e12;  // 1e13 ticks: int overflow before
+  EXPECT_THROW(RunScenario(s), std::invalid_argument);
+  s.duration = 1e-300;  // 0 ticks
+  EXPECT_THROW(RunScenario(s), std::invalid_argument);
+}
 
 TEST(SampleStatsTest, NearestRankPercentiles) {
   std::vector<double> v;

@@ -38,6 +38,10 @@ struct VehicleParams {
   double thrust_to_weight() const;
   /// Hover thrust m g [N].
   double hover_thrust() const { return mass * kGravity; }
+  /// The largest angular acceleration [rad/s²] about each body axis the rotors can give from
+  /// rest, one side (or one spin direction, for yaw) at Ω_max and the other at Ω_min, in the
+  /// better of the two senses: max torque / inertia. O(rotors).
+  Vec3 max_angular_acceleration() const;
   /// True when every range documented above holds (all values finite), there are ≥ 4 rotors
   /// with direction ±1, the allocation matrix (see `Mixer`) has full row rank 4 so any wrench
   /// direction can be produced, and the vehicle can hover (1 < thrust-to-weight, and the

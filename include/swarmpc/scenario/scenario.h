@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -93,8 +94,11 @@ struct Scenario {
   int version = 1;
   std::string name;
   std::string description;
-  std::string source;            ///< file path, or "builtin:<name>"
-  double duration = 30.0;        ///< simulated seconds [s] > 0
+  std::string source;      ///< file path, or "builtin:<name>"
+  double duration = 30.0;  ///< simulated seconds [s] > 0
+  /// Stop this long [s] ≥ 0 after every drone has arrived and stayed (within `goal_tolerance`
+  /// since), instead of flying the whole `duration`; none: the whole duration.
+  std::optional<double> until_arrived_s;
   double goal_tolerance = 0.25;  ///< [m] > 0
   VehicleParams vehicle;
   WorldSpec world;

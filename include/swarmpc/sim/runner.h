@@ -4,6 +4,7 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -110,8 +111,23 @@ struct RunOptions {
   std::function<void(long, double, const std::vector<PerceivedMotion>&)> before_control;
 };
 
+/// A run stopped because a number that must be finite was not: a drone's true state after a
+/// physics step (the plant diverged: parameters the physics step does not resolve), its
+/// measured state, or the command its controller gave. Nothing after it can be trusted, so the
+/// run ends there instead of reporting a flight whose clearances are NaN comparisons.
+class RunDiverged : public std::runtime_error {
+ public:
+  RunDiverged(double time, int agent, const std::string& agent_name, const std::string& what);
+  double time() const { return time_; }  ///< simulated time [s]
+  int agent() const { return agent_; }   ///< the first drone found, by index
+ private:
+  double time_;
+  int agent_;
+};
+
 /// Runs `scenario` with the controller it names. Throws std::invalid_argument when the
-/// controller cannot be built; everything in the loop is reported in the metrics instead.
+/// controller cannot be built and RunDiverged when a state or command stops being finite;
+/// everything else in the loop is reported in the metrics.
 RunResult RunScenario(const Scenario& scenario, const RunOptions& options = {});
 
 }  // namespace swarmpc

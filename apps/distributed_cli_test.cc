@@ -1,13 +1,21 @@
 // `swarmpc launch`, `sim`, `agent` end to end: real processes on a loopback DDS domain each.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <fstream>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "cli_test_util.h"
+
+extern char** environ;
 
 namespace swarmpc::cli::testing {
 namespace {
@@ -144,6 +152,71 @@ TEST(RealTimeLaunchCliTest, CountsEveryDeadlineAndStaysSafe) {
   // failsafe then holds its drone, safely, but not necessarily home in 12 s.
   EXPECT_EQ(m["all_reached"], true) << r.output;
 #endif
+}
+
+/// The pids of the processes whose parent is `parent` (from /proc/<pid>/stat).
+std::vector<pid_t> ChildrenOf(pid_t parent) {
+  std::vector<pid_t> out;
+  for (const auto& entry : fs::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream stat(entry.path() / "stat");
+    std::string line;
+    if (!std::getline(stat, line)) continue;
+    const size_t close = line.rfind(')');  // "pid (comm) state ppid ..."
+    if (close == std::string::npos) continue;
+    char state = 0;
+    long ppid = 0;
+    if (std::sscanf(line.c_str() + close + 1, " %c %ld", &state, &ppid) == 2 && ppid == parent) {
+      out.push_back(static_cast<pid_t>(std::stol(name)));
+    }
+  }
+  return out;
+}
+
+/// A process that has ended: gone, or a zombie nobody reaped yet.
+bool Ended(pid_t pid) {
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string line;
+  if (!std::getline(stat, line)) return true;
+  const size_t close = line.rfind(')');
+  return close != std::string::npos && line.size() > close + 2 && line[close + 2] == 'Z';
+}
+
+TEST(DistributedCliTest, AKilledLaunchTakesItsSimulatorAndAgentsWithIt) {
+  // SIGKILL of `launch` left the simulator and every agent flying on its DDS domain, and the
+  // next launch there failed after 60 s with "agents not ready".
+  const fs::path dir = TempDir("launch_killed");
+  // Long enough (lock-step: about 20 s of wall time) that children still run 10 s after.
+  std::vector<std::string> argv = {
+      SWARMPC_BINARY, "launch",   "hexagon-swap", "--quiet", "--set",
+      "duration=300", "--domain", Domain(7),      "--out",   (dir / "run").string()};
+  std::vector<char*> args;
+  for (std::string& a : argv) args.push_back(a.data());
+  args.push_back(nullptr);
+  pid_t launch = 0;
+  ASSERT_EQ(posix_spawn(&launch, args[0], nullptr, nullptr, args.data(), environ), 0);
+  // Until the simulator and the six agents run.
+  std::vector<pid_t> children;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (std::chrono::steady_clock::now() < until) {
+    children = ChildrenOf(launch);
+    if (children.size() >= 7) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_GE(children.size(), 7u) << "the launch did not start its processes";
+  ASSERT_EQ(kill(launch, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(launch, &status, 0), launch);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  std::vector<pid_t> alive = children;
+  while (!alive.empty() && std::chrono::steady_clock::now() < deadline) {
+    std::erase_if(alive, Ended);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_TRUE(alive.empty()) << alive.size() << " of " << children.size()
+                             << " children outlived their launch";
+  for (pid_t pid : alive) kill(pid, SIGKILL);  // do not leave them to the next test
 }
 
 TEST(DistributedCliTest, BadInputIsAClearErrorBeforeAnythingStarts) {

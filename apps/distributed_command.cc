@@ -219,6 +219,7 @@ void MakeDirectory(const std::string& dir) {
 }
 
 int SimCommand(const CommonArgs& common, std::string out_dir, bool quiet) {
+  distributed::DieWithSupervisor();  // started by `launch`: end with it
   const Scenario scenario = common.Load();
   const NodeOptions node = common.Node();
   try {
@@ -267,6 +268,7 @@ int SimCommand(const CommonArgs& common, std::string out_dir, bool quiet) {
 
 int AgentMain(const CommonArgs& common, const std::string& name,
               const distributed::LinkFaults& faults) {
+  distributed::DieWithSupervisor();  // started by `launch`: end with it
   const Scenario scenario = common.Load();
   NodeOptions node = common.Node();
   node.faults = faults;

@@ -3,11 +3,14 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <memory>
@@ -70,7 +73,25 @@ bool ParseProcessFault(const std::string& text, ProcessFault::Kind kind, Process
   return true;
 }
 
+void DieWithSupervisor() {
+  const char* text = std::getenv(kSupervisorEnv);
+  if (text == nullptr) return;
+  const long supervisor = std::strtol(text, nullptr, 10);
+  if (prctl(PR_SET_PDEATHSIG, SIGTERM) != 0) {
+    Log(LogLevel::kWarning,
+        std::string("launch child: PR_SET_PDEATHSIG failed: ") + strerror(errno));
+  }
+  // The supervisor may have died before the request: then this process is already orphaned.
+  if (static_cast<long>(getppid()) != supervisor) {
+    std::fprintf(stderr, "error: the launch that started this process (pid %ld) is gone\n",
+                 supervisor);
+    std::_Exit(1);
+  }
+}
+
 int Launch(const LaunchOptions& options) {
+  // Every child inherits it (posix_spawn passes environ) and dies with this process.
+  setenv(kSupervisorEnv, std::to_string(getpid()).c_str(), 1);
   struct Child {
     std::string name;  // "sim" or a drone
     pid_t pid = -1;

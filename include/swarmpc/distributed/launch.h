@@ -34,9 +34,19 @@ struct LaunchOptions {
   dds::DdsConfig dds;  ///< for watching the clock (faults)
 };
 
+/// The environment variable through which `Launch` gives its children its pid.
+inline constexpr const char* kSupervisorEnv = "SWARMPC_SUPERVISOR_PID";
+
+/// For a child of `Launch` (the simulator, an agent): asks the kernel to send this process
+/// SIGTERM when its supervisor dies (PR_SET_PDEATHSIG), so that a `launch` killed with SIGKILL
+/// leaves no simulator or agent flying on its DDS domain; exits at once (code 1) if the
+/// supervisor is already gone. Does nothing for a process started by hand (no kSupervisorEnv).
+void DieWithSupervisor();
+
 /// Starts the processes, applies the faults, waits for the simulator and then for the agents
 /// (terminating any that outlive it by 10 s). Returns the simulator's exit code (or 1 when it
-/// died of a signal). Prints one line per process that ended abnormally.
+/// died of a signal). Prints one line per process that ended abnormally. The children get
+/// kSupervisorEnv and die with this process (`DieWithSupervisor`).
 int Launch(const LaunchOptions& options);
 
 }  // namespace swarmpc::distributed

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "cli_common.h"
+#include "interrupt.h"
 #include "output_dir.h"
 #include "scenario_loading.h"
 #include "swarmpc/common/log.h"
@@ -144,6 +145,8 @@ int RunCommand(const std::string& scenario_arg, std::string out_dir, const std::
   Progress progress(!quiet);
   swarmpc::RunOptions options;
   options.progress = [&](double t, double total) { progress.Update(t, total); };
+  swarmpc::cli::CatchInterrupts();  // Ctrl-C: finish the tick, write the flight so far
+  options.stop_requested = [] { return swarmpc::cli::Interrupted(); };
   swarmpc::RunResult result;
   try {
     result = swarmpc::RunScenario(scenario, options);
@@ -160,6 +163,12 @@ int RunCommand(const std::string& scenario_arg, std::string out_dir, const std::
   output.Commit();
   PrintSummary(result.metrics, out_dir);
   swarmpc::cli::PrintReportSummary(output.Relocated(report));
+  if (result.metrics.interrupted) {
+    progress.Finish();
+    std::fprintf(stderr, "interrupted at t = %.1f s of %.1f s: the flight so far is in %s\n",
+                 result.metrics.sim_time_s, scenario.duration, out_dir.c_str());
+    return swarmpc::cli::kExitInterrupted;
+  }
   return kExitOk;
 }
 

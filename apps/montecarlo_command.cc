@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "cli_common.h"
+#include "interrupt.h"
 #include "output_dir.h"
 #include "scenario_loading.h"
 #include "swarmpc/control/controller.h"
@@ -102,6 +103,8 @@ json SummaryJson(const Study& study, const std::string& scenario_arg) {
   j["trials"] = s.trials;
   j["completed_trials"] = s.completed_trials;
   j["failed_trials"] = s.failed_trials;
+  j["interrupted"] = study.result.interrupted;  // stopped by SIGINT / SIGTERM: trials missing
+  j["interrupted_trials"] = s.interrupted_trials;
   j["collision_trials"] = s.collision_trials;
   j["collisions"] = s.collisions;
   // No completed trial, no estimate: never a probability of 0 from trials that all failed.
@@ -420,6 +423,7 @@ int RunMonteCarloCommand(const MonteCarloArgs& args) {
 
   const int trials = static_cast<int>(args.trials);
   TrialProgress progress(!args.quiet, trials * static_cast<int>(studies.size()));
+  CatchInterrupts();  // Ctrl-C: the trials done are kept, written and summarised
   for (size_t i = 0; i < studies.size(); ++i) {
     Study& study = studies[i];
     MonteCarloOptions options;
@@ -431,13 +435,16 @@ int RunMonteCarloCommand(const MonteCarloArgs& args) {
     options.progress = [&progress, offset, label](int done, int) {
       progress.Update(offset, done, label);
     };
+    options.stop_requested = [] { return Interrupted(); };
     study.result = RunMonteCarlo(study.scenario, options);
+    // The trials a stop cut short or never began are not part of the study.
+    std::erase_if(study.result.trials, [](const TrialOutcome& t) { return t.interrupted; });
     if (i == 0 && AllTrialsAlike(study.result)) {
       std::fprintf(stderr,
                    "note: all %d trials measured the same: no random process of %s changed "
                    "the flight (sensor noise, wind gusts, ...; try --set "
                    "simulation.noise=realistic)\n",
-                   trials, scenario.name.c_str());
+                   static_cast<int>(study.result.trials.size()), scenario.name.c_str());
     }
     WriteTrialsCsv(study.directory / "trials.csv", study.result);
     WriteFile(study.directory / "summary.json", SummaryJson(study, args.scenario).dump(2) + "\n");
@@ -478,6 +485,13 @@ int RunMonteCarloCommand(const MonteCarloArgs& args) {
       const std::string which = risk_given ? " (" + study.risk + ")" : "";
       std::printf("re-fly a collision%s: %s\n", which.c_str(), hint.c_str());
     }
+  }
+  if (Interrupted()) {
+    int done = 0;
+    for (const Study& study : studies) done += static_cast<int>(study.result.trials.size());
+    std::fprintf(stderr, "interrupted: %d of %d trials done, written to %s (interrupted: true)\n",
+                 done, trials * static_cast<int>(studies.size()), out.string().c_str());
+    return kExitInterrupted;
   }
   // A failed trial (a diverged plant, a broken controller) leaves the study incomplete: the
   // files are written, and the exit code says so.

@@ -1,7 +1,13 @@
-// The reproducers of "runs that report false safety" (issue 19), end to end: what the docs
-// allow but the physics step cannot resolve is refused before flying, seeds stay uint64 from
-// the command line to metrics.json, and a `--set` list index never wraps to another drone.
+// The reproducers of "runs that report false safety or lose results" (issue 19), end to end:
+// what the physics step cannot resolve is refused before flying, outputs are whole or refused,
+// an interrupt keeps what was flown, seeds stay uint64 from the command line to metrics.json,
+// and a `--set` list index never wraps to another drone.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdint>
 #include <filesystem>
@@ -11,6 +17,8 @@
 #include <vector>
 
 #include "cli_test_util.h"
+
+extern char** environ;
 
 namespace {
 
@@ -156,6 +164,66 @@ TEST(TrustworthyRunsCliTest, UntilArrivedEndsTheRunOnceEveryDroneIsDone) {
   EXPECT_GE(m["sim_time_s"].get<double>(), makespan + 1.0 - 1e-9);
   EXPECT_LT(m["sim_time_s"].get<double>(), makespan + 1.2);
   EXPECT_EQ(RunCli("run hexagon-swap --quiet --until-arrived=-2").exit_code, 2);
+}
+
+/// Starts `swarmpc <args>` (output discarded), sends it `sig` after `delay_s`, and returns its
+/// exit code (-1 when it died of a signal).
+int InterruptedExitCode(std::vector<std::string> args, int sig, double delay_s) {
+  args.insert(args.begin(), SWARMPC_BINARY);
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) return -2;
+  usleep(static_cast<useconds_t>(delay_s * 1e6));
+  kill(pid, sig);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(TrustworthyRunsCliTest, AnInterruptedRunKeepsTheFlightSoFarAndExits130) {
+  // SIGINT left an empty directory: nothing of the flight.
+  const std::filesystem::path out = TempDir("interrupted_run") / "flight";
+  ASSERT_EQ(InterruptedExitCode(
+                {"run", "hexagon-swap", "-q", "--set", "duration=3000", "--out", out.string()},
+                SIGINT, 1.5),
+            130);
+  std::ifstream in(out / "metrics.json");
+  ASSERT_TRUE(in.good()) << "no metrics.json";
+  const nlohmann::json m = nlohmann::json::parse(in);
+  EXPECT_TRUE(m["interrupted"].get<bool>());
+  EXPECT_GT(m["sim_time_s"].get<double>(), 0.0);
+  EXPECT_LT(m["sim_time_s"].get<double>(), 3000.0);
+  EXPECT_TRUE(std::filesystem::exists(out / "report.html"));
+}
+
+TEST(TrustworthyRunsCliTest, AnInterruptedStudyKeepsItsFinishedTrialsAndExits130) {
+  // SIGINT during montecarlo lost every finished trial.
+  const std::filesystem::path out = TempDir("interrupted_study") / "study";
+  ASSERT_EQ(InterruptedExitCode({"montecarlo", "hexagon-swap", "-q", "--trials", "100000",
+                                 "--threads", "1", "--out", out.string()},
+                                SIGTERM, 2.0),
+            130);
+  std::ifstream in(out / "summary.json");
+  ASSERT_TRUE(in.good()) << "no summary.json";
+  const nlohmann::json s = nlohmann::json::parse(in);
+  EXPECT_TRUE(s["interrupted"].get<bool>());
+  const int done = s["trials"].get<int>();
+  EXPECT_GE(done, 1);
+  EXPECT_EQ(done + s["interrupted_trials"].get<int>(), 100000);
+  EXPECT_EQ(s["completed_trials"].get<int>(), done);
+  // One row per finished trial in trials.csv.
+  std::ifstream csv(out / "trials.csv");
+  int rows = -1;  // the header
+  for (std::string line; std::getline(csv, line);) ++rows;
+  EXPECT_EQ(rows, done);
 }
 
 TEST(TrustworthyRunsCliTest, AScenarioNameCannotLeadOutsideRuns) {

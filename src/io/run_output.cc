@@ -28,6 +28,7 @@ std::string MetricsToJson(const RunMetrics& m) {
   j["agents"] = m.agents;
   j["seed"] = m.seed;
   j["sim_time_s"] = m.sim_time_s;
+  j["interrupted"] = m.interrupted;
   j["all_reached"] = m.all_reached;
   j["reached"] = m.reached;
   j["makespan_s"] = OptionalNumber(m.makespan_s);

@@ -66,6 +66,10 @@ MonteCarloSummary SummarizeTrials(const std::vector<TrialOutcome>& trials) {
   s.trials = static_cast<int>(trials.size());
   std::vector<double> makespans, clearances, solve_p50, solve_p95;
   for (const TrialOutcome& t : trials) {
+    if (t.interrupted) {
+      ++s.interrupted_trials;
+      continue;
+    }
     if (t.failed) {
       ++s.failed_trials;
       continue;
@@ -92,6 +96,7 @@ MonteCarloSummary SummarizeTrials(const std::vector<TrialOutcome>& trials) {
     }
     s.solver_failures += m.solver_failures;
   }
+  s.trials -= s.interrupted_trials;
   if (s.completed_trials > 0) {
     s.collision_probability = static_cast<double>(s.collision_trials) / s.completed_trials;
   }
@@ -113,6 +118,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const MonteCarloOptions
   base.controller.threads = 1;  // the trials are the parallel unit
   RunOptions run_options;
   run_options.record_trajectory = false;
+  run_options.stop_requested = options.stop_requested;
 
   std::mutex progress_mutex;
   int done = 0;
@@ -123,10 +129,15 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const MonteCarloOptions
     TrialOutcome& outcome = result.trials[k];
     outcome.trial = k;
     outcome.seed = DeriveSeed(options.base_seed, static_cast<std::uint64_t>(k));
+    if (options.stop_requested && options.stop_requested()) {
+      outcome.interrupted = true;  // never started
+      return;
+    }
     try {
       Scenario trial = base;
       trial.simulation.seed = outcome.seed;
       outcome.metrics = RunScenario(trial, run_options).metrics;
+      outcome.interrupted = outcome.metrics.interrupted;
     } catch (const std::exception& e) {
       outcome.failed = true;
       outcome.error = e.what();
@@ -140,6 +151,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const MonteCarloOptions
     }
   });
   result.summary = SummarizeTrials(result.trials);
+  result.interrupted = result.summary.interrupted_trials > 0;
   result.wall_time_s = SecondsSince(wall_start);
   return result;
 }

@@ -181,6 +181,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     }
     ++m.controller_ticks;
     if (options.progress) options.progress(sim.time(), scenario.duration);
+    if (options.stop_requested && options.stop_requested()) {
+      m.interrupted = true;
+      break;
+    }
     if (scenario.until_arrived_s && AllStayed(entered, sim.time(), *scenario.until_arrived_s)) {
       if (options.progress) options.progress(sim.time(), sim.time());  // done: 100 %
       break;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -117,6 +118,41 @@ TEST(RunScenarioTest, UntilArrivedStopsOnceEveryDroneHasStayedThatLong) {
   const RunResult full = RunScenario(s);
   EXPECT_DOUBLE_EQ(full.metrics.sim_time_s, s.duration);
   EXPECT_EQ(full.metrics.makespan_s, m.makespan_s);
+}
+
+TEST(RunScenarioTest, AStopRequestEndsTheRunAfterTheCurrentTick) {
+  const Scenario s = LoadScenario("hexagon-swap");
+  RunOptions options;
+  int polls = 0;
+  options.stop_requested = [&] { return ++polls >= 12; };
+  const RunResult r = RunScenario(s, options);
+  EXPECT_TRUE(r.metrics.interrupted);
+  EXPECT_EQ(r.metrics.controller_ticks, 12);
+  EXPECT_NEAR(r.metrics.sim_time_s, 12 * s.controller.dt, 1e-9);
+  EXPECT_EQ(r.ticks.size(), 12u);
+  EXPECT_FALSE(RunScenario(s, RunOptions::MetricsOnly()).metrics.interrupted);
+}
+
+TEST(RunScenarioTest, AStoppedStudyLeavesItsUnfinishedTrialsOutOfTheSummary) {
+  Scenario s = LoadScenario("hexagon-swap");
+  s.duration = 2.0;
+  MonteCarloOptions options;
+  options.trials = 4;
+  options.threads = 1;
+  std::atomic<int> polls{0};
+  // Trials 0 and 1 fly to their end (21 polls each: one before, 20 ticks); trial 2 is cut
+  // short; trial 3 never starts.
+  options.stop_requested = [&] { return ++polls > 50; };
+  const MonteCarloResult r = RunMonteCarlo(s, options);
+  EXPECT_TRUE(r.interrupted);
+  ASSERT_EQ(r.trials.size(), 4u);
+  EXPECT_FALSE(r.trials[0].interrupted);
+  EXPECT_FALSE(r.trials[1].interrupted);
+  EXPECT_TRUE(r.trials[2].interrupted);
+  EXPECT_TRUE(r.trials[3].interrupted);
+  EXPECT_EQ(r.summary.trials, 2);
+  EXPECT_EQ(r.summary.completed_trials, 2);
+  EXPECT_EQ(r.summary.interrupted_trials, 2);
 }
 
 TEST(RunScenarioTest, TickCountsOutsideTheLimitsAreRefusedNotOverflowed) {

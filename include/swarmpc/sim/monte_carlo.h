@@ -31,6 +31,10 @@ struct MonteCarloOptions {
   /// calls at once) but from whichever worker thread finished the trial; may be empty, must not
   /// throw.
   std::function<void(int done, int total)> progress;
+  /// Polled before each trial and after each control tick of the running ones: true stops the
+  /// study; the trials it cuts short or never starts are `interrupted`. May be empty; called
+  /// from the worker threads at once, so it must be thread-safe (an atomic flag).
+  std::function<bool()> stop_requested;
 
   /// True when every field is in range; otherwise false and a message naming the field.
   bool IsValid(std::string* error) const;
@@ -44,6 +48,9 @@ struct TrialOutcome {
   /// the CLI); then `metrics` is empty and `error` says why.
   bool failed = false;
   std::string error;
+  /// The study was asked to stop (`MonteCarloOptions::stop_requested`) before this trial ended
+  /// (or began): it is left out of the summary, neither completed nor failed.
+  bool interrupted = false;
   /// The run's metrics (metrics.json of `swarmpc run`); `solve_time_ms` holds the statistics of
   /// this trial's per-optimisation solve times.
   RunMetrics metrics;
@@ -60,9 +67,10 @@ struct LowerTailStats {
 /// What a Monte Carlo study measured. Rates are over the completed trials (those that did not
 /// throw); `failed_trials` counts the others.
 struct MonteCarloSummary {
-  int trials = 0;              ///< trials flown, including failed ones
+  int trials = 0;              ///< trials flown to their end, including failed ones
   int completed_trials = 0;    ///< trials − failed_trials
   int failed_trials = 0;       ///< runs that threw
+  int interrupted_trials = 0;  ///< not flown to their end: the study was stopped
   int collision_trials = 0;    ///< completed trials with at least one collision
   int all_reached_trials = 0;  ///< completed trials in which every drone reached its goal
   /// collision_trials / completed_trials (0 when none completed), with its 95 % Wilson score
@@ -93,6 +101,7 @@ struct MonteCarloResult {
   std::vector<TrialOutcome> trials;
   MonteCarloSummary summary;
   int threads = 1;           ///< trials run at once (after resolving 0)
+  bool interrupted = false;  ///< stopped on request: some trials were not flown
   double wall_time_s = 0.0;  ///< of the whole study
 };
 

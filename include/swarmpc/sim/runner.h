@@ -81,6 +81,9 @@ struct RunMetrics {
   long saturated_commands = 0;
   double wall_time_s = 0.0;
   std::vector<AgentOutcome> agent_outcomes;
+  /// The run was asked to stop (`RunOptions::stop_requested`) before its end: the metrics
+  /// cover the `sim_time_s` flown.
+  bool interrupted = false;
 };
 
 struct RunResult {
@@ -102,6 +105,9 @@ struct RunOptions {
   bool record_trajectory = true;
   /// Called after each control tick with (simulated time, duration); may be empty.
   std::function<void(double, double)> progress;
+  /// Polled after each control tick: true ends the run there (`RunMetrics::interrupted`). May
+  /// be empty; called from the thread that runs the scenario.
+  std::function<bool()> stop_requested;
   /// Builds the controller instead of `MakeController` (the distributed simulator's remote
   /// controller, docs/distributed.md); may be empty.
   std::function<std::unique_ptr<SwarmController>(const Scenario&)> make_controller;

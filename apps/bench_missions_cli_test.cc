@@ -12,6 +12,7 @@
 
 namespace {
 
+using swarmpc::cli::testing::ReadJson;
 using swarmpc::cli::testing::Result;
 using swarmpc::cli::testing::RunCli;
 using swarmpc::cli::testing::TempDir;
@@ -19,12 +20,6 @@ using swarmpc::cli::testing::TempDir;
 namespace fs = std::filesystem;
 
 const std::string kMissions = SWARMPC_SOURCE_DIR "/tests/data/missions";
-
-nlohmann::json ReadJson(const fs::path& path) {
-  std::ifstream in(path);
-  EXPECT_TRUE(in.good()) << path;
-  return nlohmann::json::parse(in);
-}
 
 TEST(BenchMissionsCliTest, FliesEveryFileOfTheDirectoryInNameOrder) {
   const fs::path dir = TempDir("missions_json");

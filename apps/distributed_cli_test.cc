@@ -1,7 +1,6 @@
 // `swarmpc launch`, `sim`, `agent` end to end: real processes on a loopback DDS domain each.
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,8 +13,6 @@
 #include <vector>
 
 #include "cli_test_util.h"
-
-extern char** environ;
 
 namespace swarmpc::cli::testing {
 namespace {
@@ -34,12 +31,6 @@ std::string Args(std::initializer_list<std::string> words) {
     out += w;
   }
   return out;
-}
-
-json ReadJson(const fs::path& path) {
-  std::ifstream f(path);
-  EXPECT_TRUE(f.good()) << path;
-  return json::parse(f, nullptr, false);
 }
 
 TEST(DistributedCliTest, LaunchHexagonSwapGivesTheInProcessOutcomeAndTrajectory) {
@@ -188,14 +179,10 @@ TEST(DistributedCliTest, AKilledLaunchTakesItsSimulatorAndAgentsWithIt) {
   // next launch there failed after 60 s with "agents not ready".
   const fs::path dir = TempDir("launch_killed");
   // Long enough (lock-step: about 20 s of wall time) that children still run 10 s after.
-  std::vector<std::string> argv = {
-      SWARMPC_BINARY, "launch",   "hexagon-swap", "--quiet", "--set",
-      "duration=300", "--domain", Domain(7),      "--out",   (dir / "run").string()};
-  std::vector<char*> args;
-  for (std::string& a : argv) args.push_back(a.data());
-  args.push_back(nullptr);
-  pid_t launch = 0;
-  ASSERT_EQ(posix_spawn(&launch, args[0], nullptr, nullptr, args.data(), environ), 0);
+  const pid_t launch = SpawnCli({"launch", "hexagon-swap", "--quiet", "--set", "duration=300",
+                                 "--domain", Domain(7), "--out", (dir / "run").string()},
+                                false);
+  ASSERT_GT(launch, 0);
   // Until the simulator and the six agents run.
   std::vector<pid_t> children;
   const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);

@@ -2,10 +2,8 @@
 // what the physics step cannot resolve is refused before flying, outputs are whole or refused,
 // an interrupt keeps what was flown, seeds stay uint64 from the command line to metrics.json,
 // and a `--set` list index never wraps to another drone.
-#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,12 +16,12 @@
 
 #include "cli_test_util.h"
 
-extern char** environ;
-
 namespace {
 
+using swarmpc::cli::testing::ReadJson;
 using swarmpc::cli::testing::Result;
 using swarmpc::cli::testing::RunCli;
+using swarmpc::cli::testing::SpawnCli;
 using swarmpc::cli::testing::TempDir;
 
 void ExpectRefused(const std::string& args, const std::string& key, const std::string& text) {
@@ -68,8 +66,7 @@ TEST(TrustworthyRunsCliTest, SeedsAreUint64FromTheCommandLineToTheMetrics) {
              out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("seed 18446744073709551615"), std::string::npos) << r.output;
-  std::ifstream in(out / "metrics.json");
-  const nlohmann::json metrics = nlohmann::json::parse(in);
+  const nlohmann::json metrics = ReadJson(out / "metrics.json");
   EXPECT_EQ(metrics["seed"].get<std::uint64_t>(), 18446744073709551615ULL) << metrics.dump();
   // Out of the type's range, or negative: refused, not wrapped or clamped.
   for (const char* seed : {"18446744073709551616", "-1", "1e3"}) {
@@ -157,8 +154,7 @@ TEST(TrustworthyRunsCliTest, UntilArrivedEndsTheRunOnceEveryDroneIsDone) {
   const std::filesystem::path out = TempDir("until_arrived");
   const Result r = RunCli("run hexagon-swap --quiet --out " + out.string() + " --until-arrived");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  std::ifstream in(out / "metrics.json");
-  const nlohmann::json m = nlohmann::json::parse(in);
+  const nlohmann::json m = ReadJson(out / "metrics.json");
   ASSERT_TRUE(m["all_reached"].get<bool>()) << m.dump();
   const double makespan = m["makespan_s"].get<double>();
   EXPECT_GE(m["sim_time_s"].get<double>(), makespan + 1.0 - 1e-9);
@@ -168,19 +164,9 @@ TEST(TrustworthyRunsCliTest, UntilArrivedEndsTheRunOnceEveryDroneIsDone) {
 
 /// Starts `swarmpc <args>` (output discarded), sends it `sig` after `delay_s`, and returns its
 /// exit code (-1 when it died of a signal).
-int InterruptedExitCode(std::vector<std::string> args, int sig, double delay_s) {
-  args.insert(args.begin(), SWARMPC_BINARY);
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, "/dev/null", O_WRONLY, 0);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) return -2;
+int InterruptedExitCode(const std::vector<std::string>& args, int sig, double delay_s) {
+  const pid_t pid = SpawnCli(args, true);
+  if (pid < 0) return -2;
   usleep(static_cast<useconds_t>(delay_s * 1e6));
   kill(pid, sig);
   int status = 0;
@@ -195,9 +181,8 @@ TEST(TrustworthyRunsCliTest, AnInterruptedRunKeepsTheFlightSoFarAndExits130) {
                 {"run", "hexagon-swap", "-q", "--set", "duration=3000", "--out", out.string()},
                 SIGINT, 1.5),
             130);
-  std::ifstream in(out / "metrics.json");
-  ASSERT_TRUE(in.good()) << "no metrics.json";
-  const nlohmann::json m = nlohmann::json::parse(in);
+  ASSERT_TRUE(std::filesystem::exists(out / "metrics.json")) << "no metrics.json";
+  const nlohmann::json m = ReadJson(out / "metrics.json");
   EXPECT_TRUE(m["interrupted"].get<bool>());
   EXPECT_GT(m["sim_time_s"].get<double>(), 0.0);
   EXPECT_LT(m["sim_time_s"].get<double>(), 3000.0);
@@ -211,9 +196,8 @@ TEST(TrustworthyRunsCliTest, AnInterruptedStudyKeepsItsFinishedTrialsAndExits130
                                  "--threads", "1", "--out", out.string()},
                                 SIGTERM, 2.0),
             130);
-  std::ifstream in(out / "summary.json");
-  ASSERT_TRUE(in.good()) << "no summary.json";
-  const nlohmann::json s = nlohmann::json::parse(in);
+  ASSERT_TRUE(std::filesystem::exists(out / "summary.json")) << "no summary.json";
+  const nlohmann::json s = ReadJson(out / "summary.json");
   EXPECT_TRUE(s["interrupted"].get<bool>());
   const int done = s["trials"].get<int>();
   EXPECT_GE(done, 1);

@@ -168,9 +168,10 @@ RunResult RunScenario(const Scenario& scenario, const RunOptions& options) {
     // Advance one control period, tracking arrivals at physics resolution.
     for (int s = 0; s < steps_per_tick; ++s) {
       sim.Advance(1);
-      // O(n) per physics step, beside the O(n) plant steps.
+      // O(n) per physics step, beside the O(n) plant steps: the plant's own state, not the
+      // Euler angles `TrueState` would convert it to.
       for (int i = 0; i < n; ++i) {
-        if (!sim.TrueState(i).allFinite()) {
+        if (!sim.truth(i).AllFinite()) {
           throw diverged(i,
                          "its simulated state is not finite (the physics step does not "
                          "resolve the vehicle: check motor_time_constant, inertia and "

@@ -22,6 +22,12 @@ struct PlantState {
   Eigen::Quaterniond attitude = Eigen::Quaterniond::Identity();
   Vec3 body_rates = Vec3::Zero();  ///< ω [rad/s], body frame
   RotorVector rotor_speeds;        ///< Ω_i [rad/s]
+
+  /// Every component finite (rotor speeds too). O(rotors), no conversion.
+  bool AllFinite() const {
+    return position.allFinite() && velocity.allFinite() && attitude.coeffs().allFinite() &&
+           body_rates.allFinite() && rotor_speeds.allFinite();
+  }
 };
 
 /// Plant options (a subset of the scenario's simulation settings).
